@@ -1,0 +1,43 @@
+"""``EnvConfig``: constructor options of ``ICubGraspEnv``, defaults = the paper's settings."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from envs import constants as C
+from envs.errors import InvalidChoiceError
+
+OBS_MODES = ("state", "vision")
+
+
+@dataclass
+class EnvConfig:
+    object: str = "004_sugar_box"
+    """YCB object name (see ``envs.objects.PROXIES``)."""
+    grasp_generator: str = "true_pose"
+    """Registered grasp generator that gives the episode's grasp pose."""
+    obs_mode: Literal["state", "vision"] = "state"
+    """``state``: no rendering; ``vision``: adds the 2560-d CLIP+Flare feature of the head camera."""
+    include_images: bool = False
+    """Also return the raw head RGB image (``image``, 480x640x3 uint8); renders in any mode."""
+    max_episode_steps: int = C.MAX_EPISODE_STEPS
+    """Episode cap [env steps]; reaching it truncates the episode."""
+    clip_weights: str | None = None
+    """Local CLIP weights file; else ``GPAYN_CLIP_WEIGHTS``, else the open_clip download, else random init."""
+    clip_device: str = "cpu"
+    max_reset_attempts: int = 20
+    """Object poses tried at reset before giving up with an error."""
+
+    def __post_init__(self) -> None:
+        from envs.grasping import available_generators
+        from envs.objects import PROXIES
+
+        if self.object not in PROXIES:
+            raise InvalidChoiceError("object", self.object, PROXIES)
+        if self.obs_mode not in OBS_MODES:
+            raise InvalidChoiceError("observation mode", self.obs_mode, OBS_MODES)
+        if self.grasp_generator not in available_generators():
+            raise InvalidChoiceError("grasp generator", self.grasp_generator, available_generators())
+        if self.max_episode_steps < 1:
+            raise ValueError(f"max_episode_steps must be >= 1, got {self.max_episode_steps}")

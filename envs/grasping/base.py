@@ -1,0 +1,105 @@
+"""The grasp-generator interface: ``propose(scene) -> GraspProposal``, and a registry of generators by name."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import mujoco
+import numpy as np
+
+from envs.errors import GpaynError, InvalidChoiceError
+from envs.ik import ArmIK
+from envs.objects import ObjectSpec
+
+PREGRASP_DISTANCE = 0.05
+"""The hand starts this far [m] back from the grasp pose along the approach line."""
+
+
+class NoGraspFound(GpaynError):
+    """The generator found no reachable grasp for this scene."""
+
+
+@dataclass(frozen=True)
+class GraspProposal:
+    """A target pose of ``r_hand_dh_frame`` (world frame) and the quantities derived from it.
+
+    ``approach`` is the unit vector from the object centre through the grasp point (u in the spec); the pre-grasp
+    pose is the grasp pose moved ``PREGRASP_DISTANCE`` along it.
+    """
+
+    position: np.ndarray
+    rotation: np.ndarray
+    object_center: np.ndarray
+    score: float
+    generator: str
+    elapsed_s: float = 0.0
+    extras: dict = field(default_factory=dict)
+
+    @property
+    def approach(self) -> np.ndarray:
+        u = self.position - self.object_center
+        n = np.linalg.norm(u)
+        # A grasp at the centre itself: back off along the palm normal instead.
+        return u / n if n > 1e-6 else -self.rotation[:, 2]
+
+    def pregrasp_position(self, distance: float = PREGRASP_DISTANCE) -> np.ndarray:
+        return self.position + distance * self.approach
+
+
+@dataclass
+class GraspScene:
+    """What a generator may look at: the simulation (for rendering), the object's registry entry, and the IK."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    object: ObjectSpec
+    ik: ArmIK
+    arm_qpos: np.ndarray
+    rng: np.random.Generator
+    render_depth: Callable[[], tuple[np.ndarray, np.ndarray]] | None = None
+    """Returns (depth [m] HxW, object mask HxW) from the head camera; None when rendering is unavailable."""
+
+
+class GraspGenerator(Protocol):
+    name: str
+
+    def propose(self, scene: GraspScene) -> GraspProposal: ...
+
+
+_REGISTRY: dict[str, Callable[[], GraspGenerator]] = {}
+
+
+def register_generator(name: str, factory: Callable[[], GraspGenerator]) -> None:
+    _REGISTRY[name] = factory
+
+
+def make_generator(name: str) -> GraspGenerator:
+    """Instantiate a registered generator (raises ``InvalidChoiceError`` naming the valid ones)."""
+    if name not in _REGISTRY:
+        raise InvalidChoiceError("grasp generator", name, _REGISTRY)
+    return _REGISTRY[name]()
+
+
+def available_generators() -> tuple[str, ...]:
+    return tuple(sorted(_REGISTRY))
+
+
+def is_reachable(scene: GraspScene, position: np.ndarray, rotation: np.ndarray) -> bool:
+    """Reset-mode IK check of a pose from the current arm configuration (restores the IK warm start after)."""
+    saved = scene.ik.qpos
+    scene.ik.set_qpos(scene.arm_qpos)
+    result = scene.ik.solve_reset(position, rotation)
+    scene.ik.set_qpos(saved)
+    return result.success and result.orientation_error < np.deg2rad(30)
+
+
+class Timer:
+    def __enter__(self) -> Timer:
+        self.start = time.perf_counter()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.elapsed = time.perf_counter() - self.start

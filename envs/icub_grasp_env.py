@@ -1,0 +1,321 @@
+"""``ICubGraspEnv``: the iCub right hand grasping one YCB object on a table, as a Gymnasium environment.
+
+Action (15, [-1, 1]): Cartesian delta of the end-effector target (+-2 mm, +-0.01 rad per step, accumulated; IK maps
+it to torso pitch/yaw and the 7 arm joints) and 9 finger deltas relative to the *measured* actuator positions
+(+-0.2, pinky +-0.4). One step = 5 x 5 ms physics steps (40 Hz). Reset places the object at a random pose, asks the
+grasp generator for a grasp pose and moves the hand, through a hidden sequence (IK to the 10 cm pre-grasp, 50-step
+minimum-jerk move, 50 x 1 mm approach), to the 5 cm pre-grasp pose with the fingers open (spec 2.7).
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from envs import constants as C
+from envs.config import EnvConfig
+from envs.errors import GpaynError
+from envs.grasping import GraspProposal, GraspScene, NoGraspFound, make_generator
+from envs.ik import ArmIK
+from envs.objects import get_object
+from envs.perception.camera import HeadCamera
+from envs.reward import StepOutcome, shaped_reward, step_outcome
+from envs.robot.hand import HAND_ACTUATOR_SPECS, hand_joint_qpos
+from envs.rotations import matrix_to_quat, matrix_to_ypr, yaw_matrix, ypr_to_matrix
+from envs.scene import build_scene
+
+log = logging.getLogger(__name__)
+
+_MINJERK_STEPS, _MINJERK_HORIZON = 50, 40
+_PREAPPROACH_STEPS = 50
+_SETTLE_SUBSTEPS = 20
+
+
+def _action_scale() -> np.ndarray:
+    fingers = [C.MAX_DELTA_FINGER * (2.0 if "pinky" in n else 1.0) for n in C.HAND_ACTUATORS]
+    return np.array([C.MAX_DELTA_POS] * 3 + [C.MAX_DELTA_ROT] * 3 + fingers)
+
+
+ACTION_SCALE = _action_scale()
+"""Policy action [-1, 1] times this = physical delta [m, rad, actuator units]."""
+
+
+class ICubGraspEnv(gym.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": int(1 / (C.TIMESTEP * C.N_SUBSTEPS))}
+
+    def __init__(self, object: str = "004_sugar_box", grasp_generator: str = "true_pose", obs_mode: str = "state",
+                 include_images: bool = False, render_mode: str | None = None, seed: int | None = None,
+                 max_episode_steps: int = C.MAX_EPISODE_STEPS, clip_weights: str | None = None,
+                 clip_device: str = "cpu") -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"unknown render_mode {render_mode!r}; valid choices: None, 'rgb_array'")
+        self.config = EnvConfig(object=object, grasp_generator=grasp_generator, obs_mode=obs_mode,  # type: ignore[arg-type]
+                                include_images=include_images, max_episode_steps=max_episode_steps,
+                                clip_weights=clip_weights, clip_device=clip_device)
+        self.render_mode = render_mode
+        self.object = get_object(object)
+        self.model = build_scene(self.object)
+        self.data = mujoco.MjData(self.model)
+        self.ik = ArmIK()
+        self.generator = make_generator(grasp_generator)
+        self._index_model()
+        self.camera = HeadCamera(self.model)
+        self._viewer_camera: HeadCamera | None = None
+        self.clip = None
+        self.flare = None
+        if obs_mode == "vision":
+            from envs.perception.clip_flare import ClipEncoder, FlareStack
+
+            self.clip = ClipEncoder(clip_weights, clip_device)
+            self.flare = FlareStack()
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(C.ACTION_DIM,), dtype=np.float32)
+        self.observation_space = self._make_observation_space()
+        self.proposal: GraspProposal | None = None
+        self._seed = seed
+        self.steps = 0
+
+    # --- model bookkeeping ---------------------------------------------------------------------------------------
+    def _index_model(self) -> None:
+        m = self.model
+        self._ik_qadr = np.array([m.joint(j).qposadr[0] for j in C.IK_JOINTS])
+        self._ik_act = np.array([m.actuator(j).id for j in C.IK_JOINTS])
+        self._hand_act = np.array([m.actuator(a).id for a in C.HAND_ACTUATORS])
+        self._hand_lo = m.actuator_ctrlrange[self._hand_act, 0].copy()
+        self._hand_hi = m.actuator_ctrlrange[self._hand_act, 1].copy()
+        self._obj_qadr = m.joint(f"{self.object.name}_joint").qposadr[0]
+        self._obj_vadr = m.joint(f"{self.object.name}_joint").dofadr[0]
+        self._obj_body = m.body(self.object.name).id
+        self._site = m.site(C.EEF_SITE).id
+        self._finger_of_geom = np.full(m.ngeom, -1, dtype=np.int64)
+        for i, g in enumerate(C.FINGERTIP_GEOMS):
+            self._finger_of_geom[m.geom(g).id] = i
+        self._is_object_geom = m.geom_bodyid == self._obj_body
+        self._init_qpos = self._initial_qpos()
+        self._init_ctrl = np.zeros(m.nu)
+        for name, value in C.INITIAL_QPOS.items():
+            self._init_ctrl[m.actuator(name).id] = value
+        self._init_ctrl[self._hand_act] = C.HAND_INITIAL_CTRL
+        self._arm_q0 = self._init_qpos[self._ik_qadr].copy()
+
+    def _initial_qpos(self) -> np.ndarray:
+        m = self.model
+        q = m.qpos0.copy()
+        for name, value in C.INITIAL_QPOS.items():
+            q[m.joint(name).qposadr[0]] = value
+        hand = hand_joint_qpos(dict(zip(HAND_ACTUATOR_SPECS, C.HAND_INITIAL_CTRL, strict=True)))
+        for joint, value in hand.items():
+            q[m.joint(joint).qposadr[0]] = value
+        return q
+
+    def _make_observation_space(self) -> gym.spaces.Dict:
+        inf = np.inf
+        spaces: dict[str, gym.Space] = {
+            "joints": gym.spaces.Box(-inf, inf, (len(C.HAND_ACTUATORS),), np.float32),
+            "touch": gym.spaces.Box(0.0, 1.0, (len(C.FINGERS),), np.float32),
+            "cartesian": gym.spaces.Box(-inf, inf, (6,), np.float32),
+            "object_center": gym.spaces.Box(-inf, inf, (3,), np.float32),
+        }
+        if self.config.obs_mode == "vision":
+            from envs.perception.clip_flare import FLARE_DIM
+
+            spaces["flare"] = gym.spaces.Box(-inf, inf, (FLARE_DIM,), np.float32)
+        if self.config.include_images:
+            spaces["image"] = gym.spaces.Box(0, 255, (C.CAMERA_HEIGHT, C.CAMERA_WIDTH, 3), np.uint8)
+        return gym.spaces.Dict(spaces)
+
+    # --- measured quantities ------------------------------------------------------------------------------------
+    @property
+    def object_pos(self) -> np.ndarray:
+        return self.data.qpos[self._obj_qadr:self._obj_qadr + 3].copy()
+
+    @property
+    def object_quat(self) -> np.ndarray:
+        return self.data.qpos[self._obj_qadr + 3:self._obj_qadr + 7].copy()
+
+    def eef_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.data.site_xpos[self._site].copy(), self.data.site_xmat[self._site].reshape(3, 3).copy()
+
+    def hand_positions(self) -> np.ndarray:
+        """Actuator-space positions of the 9 hand actuators (joint angle or tendon length)."""
+        return self.data.actuator_length[self._hand_act].copy()
+
+    def touch(self) -> np.ndarray:
+        """Binary fingertip-object contact per finger (thumb, index, middle, ring, little)."""
+        out = np.zeros(len(C.FINGERS), dtype=np.float32)
+        ncon = self.data.ncon
+        if ncon:
+            g = self.data.contact.geom[:ncon]
+            for a, b in ((0, 1), (1, 0)):
+                f = self._finger_of_geom[g[:, a]]
+                hit = (f >= 0) & self._is_object_geom[g[:, b]]
+                out[f[hit]] = 1.0
+        return out
+
+    def _hand_axis_distance(self) -> float:
+        """Distance of the object centre estimate from the hand's z axis (the reward's shaping term)."""
+        pos, rot = self.eef_pose()
+        local = rot.T @ (self._object_center - pos)
+        return float(np.linalg.norm(local[:2]))
+
+    # --- control ----------------------------------------------------------------------------------------------------
+    def _apply(self, delta: np.ndarray) -> bool:
+        """Apply a physical delta (15,), simulate one env step; returns True if the IK failed."""
+        ik_failed = False
+        if np.any(delta[:6] != 0.0):
+            self._target_pos += delta[:3]
+            self._target_ypr += delta[3:6]
+            res = self.ik.solve(self._target_pos, ypr_to_matrix(self._target_ypr))
+            self.last_ik_error = res.position_error
+            ik_failed = not res.success
+            if not ik_failed:
+                self.data.ctrl[self._ik_act] = res.qpos
+        current = self.data.actuator_length[self._hand_act]
+        self.data.ctrl[self._hand_act] = np.clip(current + delta[6:], self._hand_lo, self._hand_hi)
+        self._prev_object_z = self.data.qpos[self._obj_qadr + 2]
+        mujoco.mj_step(self.model, self.data, nstep=C.N_SUBSTEPS)
+        return ik_failed
+
+    def _update_contacts(self) -> tuple[np.ndarray, int, int, float, float]:
+        touch = self.touch()
+        n = int(touch.sum())
+        prev_n, self._n_contacts = self._n_contacts, n
+        if n >= 2:
+            self._touched_2 = True
+        dist = self._hand_axis_distance()
+        prev_dist, self._dist = self._dist, dist
+        return touch, n, prev_n, dist, prev_dist
+
+    def _outcome(self, ik_failed: bool) -> tuple[StepOutcome, np.ndarray]:
+        touch, n, prev_n, dist, prev_dist = self._update_contacts()
+        z = float(self.data.qpos[self._obj_qadr + 2])
+        goal = z > self._lift_target_z
+        shaped = shaped_reward(n_contacts=n, prev_n_contacts=prev_n, dz=z - self._prev_object_z,
+                               touched_2_before=self._touched_2, dist=dist, prev_dist=prev_dist, goal=goal)
+        out = step_outcome(steps=self.steps, object_z=z, lift_target_z=self._lift_target_z, ik_failed=ik_failed,
+                           max_steps=self.config.max_episode_steps, shaped=shaped)
+        return out, touch
+
+    # --- observation ----------------------------------------------------------------------------------------------------
+    def _observation(self, touch: np.ndarray, first: bool = False) -> dict[str, np.ndarray]:
+        pos, rot = self.eef_pose()
+        obs = {
+            "joints": self.hand_positions().astype(np.float32),
+            "touch": touch.astype(np.float32),
+            "cartesian": np.concatenate([pos, matrix_to_ypr(rot)]).astype(np.float32),
+            "object_center": self._object_center.astype(np.float32),
+        }
+        if self.clip is not None or self.config.include_images:
+            image = self.camera.rgb(self.data)
+            if self.clip is not None:
+                f = self.clip.encode(image)[0]
+                obs["flare"] = self.flare.reset(f) if first else self.flare.push(f)
+            if self.config.include_images:
+                obs["image"] = image
+        return obs
+
+    # --- gymnasium API ----------------------------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        if seed is None and self._seed is not None:
+            seed, self._seed = self._seed, None
+        super().reset(seed=seed)
+        for attempt in range(1, self.config.max_reset_attempts + 1):
+            if self._try_reset():
+                break
+            log.debug("reset attempt %d found no reachable grasp; resampling the object pose", attempt)
+        else:
+            raise GpaynError(f"no reachable grasp for {self.object.name} after {self.config.max_reset_attempts} "
+                             f"object poses (generator {self.generator.name})")
+        self.steps = 0
+        touch = self.touch()
+        p = self.proposal
+        info = {
+            "grasp_generator": p.generator, "grasp_position": p.position.copy(),
+            "grasp_quaternion": matrix_to_quat(p.rotation), "pregrasp_position": p.pregrasp_position(),
+            "object_center": p.object_center.copy(), "object_init_pose": self._object_init_pose.copy(),
+            "grasp_score": p.score, "grasp_time_s": p.elapsed_s,
+        }
+        return self._observation(touch, first=True), info
+
+    def _place_object(self) -> None:
+        rng = self.np_random
+        x = rng.uniform(*C.OBJECT_X_RANGE)
+        y = rng.uniform(*C.OBJECT_Y_RANGE)
+        yaw = rng.uniform(0.0, 2 * np.pi)
+        self.data.qpos[self._obj_qadr:self._obj_qadr + 3] = (x, y, C.TABLE_TOP_Z + self.object.rest_height + 1e-3)
+        self.data.qpos[self._obj_qadr + 3:self._obj_qadr + 7] = matrix_to_quat(yaw_matrix(yaw))
+
+    def _try_reset(self) -> bool:
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        d.qpos[:] = self._init_qpos
+        d.ctrl[:] = self._init_ctrl
+        self._place_object()
+        mujoco.mj_forward(m, d)
+        mujoco.mj_step(m, d, nstep=_SETTLE_SUBSTEPS)
+        self._object_init_pose = np.concatenate([self.object_pos, self.object_quat])
+        scene = GraspScene(m, d, self.object, self.ik, self._arm_q0.copy(), self.np_random,
+                           render_depth=self._render_depth)
+        try:
+            proposal = self.generator.propose(scene)
+        except NoGraspFound as exc:
+            log.debug("%s", exc)
+            return False
+        p10 = proposal.pregrasp_position(0.10)
+        self.ik.set_qpos(self._arm_q0)
+        res = self.ik.solve_reset(p10, proposal.rotation)
+        if not res.success:
+            return False
+        self.proposal = proposal
+        self._object_center = proposal.object_center.copy()
+        # Minimum-jerk joint-space move to the 10 cm pre-grasp (fingers held open).
+        q0, qf = d.ctrl[self._ik_act].copy(), res.qpos
+        for i in range(1, _MINJERK_STEPS + 1):
+            tau = min(i / _MINJERK_HORIZON, 1.0)
+            d.ctrl[self._ik_act] = q0 + (qf - q0) * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)
+            mujoco.mj_step(m, d, nstep=C.N_SUBSTEPS)
+        self._target_pos = p10.copy()
+        self._target_ypr = matrix_to_ypr(proposal.rotation)
+        self._n_contacts, self._touched_2 = 0, False
+        self._dist = self._hand_axis_distance()
+        self._lift_target_z = self._object_init_pose[2] + C.LIFT_HEIGHT
+        # 50 x 1 mm along the approach line to the 5 cm pre-grasp, through the normal step (not counted).
+        delta = np.zeros(C.ACTION_DIM)
+        delta[:3] = (proposal.pregrasp_position() - p10) / _PREAPPROACH_STEPS
+        for _ in range(_PREAPPROACH_STEPS):
+            ik_failed = self._apply(delta)
+            self._update_contacts()
+            if ik_failed or self.object_pos[2] < C.MOVED_OBJECT_HEIGHT:
+                return False
+        return True
+
+    def step(self, action: np.ndarray):
+        if self.proposal is None:
+            raise GpaynError("call reset() before step()")
+        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        ik_failed = self._apply(a * ACTION_SCALE)
+        self.steps += 1
+        out, touch = self._outcome(ik_failed)
+        info = {"cause": out.cause, "is_success": out.is_success, "n_contacts": self._n_contacts,
+                "object_z": float(self.object_pos[2])}
+        return self._observation(touch), out.reward, out.terminated, out.truncated, info
+
+    def _render_depth(self) -> tuple[np.ndarray, np.ndarray]:
+        depth = self.camera.depth(self.data)
+        seg = self.camera.segmentation(self.data)
+        return depth, self._is_object_geom[np.clip(seg, 0, None)] & (seg >= 0)
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        if self._viewer_camera is None:
+            self._viewer_camera = HeadCamera(self.model, camera="side_cam")
+        return self._viewer_camera.rgb(self.data)
+
+    def close(self) -> None:
+        self.camera.close()
+        if self._viewer_camera is not None:
+            self._viewer_camera.close()

@@ -1,0 +1,1 @@
+"""Head-camera rendering, point clouds, and CLIP + Flare visual features."""

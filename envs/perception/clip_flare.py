@@ -1,0 +1,100 @@
+"""CLIP ViT-B/32 image embeddings (open-clip-torch) and the reference's Flare stacking of t, t-1, t-2.
+
+Weights, in order: an explicit file, the ``GPAYN_CLIP_WEIGHTS`` file, the usual open_clip "openai" download (skipped
+when ``HF_HUB_OFFLINE=1``), else the same architecture with random weights. ``ClipEncoder.source`` and a log
+warning say which one is in use. Embeddings are the projected 512-d image features, not L2-normalised (as the
+reference); images are encoded in one batched forward pass.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+log = logging.getLogger(__name__)
+
+ARCH = "ViT-B-32"
+EMBED_DIM = 512
+FLARE_DIM = 5 * EMBED_DIM
+_MEAN = (0.48145466, 0.4578275, 0.40821073)
+_STD = (0.26862954, 0.26130258, 0.27577711)
+
+
+def _load_model(weights: str | None) -> tuple[torch.nn.Module, str]:
+    import open_clip
+
+    path = weights or os.environ.get("GPAYN_CLIP_WEIGHTS")
+    if path:
+        if not Path(path).is_file():
+            raise FileNotFoundError(f"CLIP weights file not found: {path}")
+        model = open_clip.create_model(ARCH, pretrained=str(path))
+        return model, f"file:{path}"
+    if os.environ.get("HF_HUB_OFFLINE", "0") not in ("1", "true", "True"):
+        try:
+            model = open_clip.create_model(ARCH, pretrained="openai")
+            return model, "pretrained:openai"
+        except Exception as exc:  # noqa: BLE001 - any download failure means offline
+            log.debug("open_clip download failed: %s", exc)
+    log.warning("CLIP %s: no pretrained weights reachable (set GPAYN_CLIP_WEIGHTS to a local file); using RANDOM "
+                "initialisation of the same architecture", ARCH)
+    return open_clip.create_model(ARCH, pretrained=None), "random-init"
+
+
+class ClipEncoder:
+    """Frozen CLIP image tower; ``encode`` maps (N, H, W, 3) uint8 images to (N, 512) float32 embeddings."""
+
+    def __init__(self, weights: str | None = None, device: str = "cpu") -> None:
+        model, self.source = _load_model(weights)
+        self.device = torch.device(device)
+        self.model = model.eval().to(self.device)
+        for p in self.model.parameters():
+            p.requires_grad_(False)
+        self.size = 224
+        self._mean = torch.tensor(_MEAN, device=self.device).view(1, 3, 1, 1)
+        self._std = torch.tensor(_STD, device=self.device).view(1, 3, 1, 1)
+        log.info("CLIP %s weights: %s on %s", ARCH, self.source, self.device)
+
+    def preprocess(self, images: np.ndarray) -> torch.Tensor:
+        """CLIP's transform on a batch: bicubic resize of the short side to 224, centre crop, normalise."""
+        x = torch.from_numpy(np.ascontiguousarray(images)).to(self.device).permute(0, 3, 1, 2).float() / 255.0
+        h, w = x.shape[-2:]
+        scale = self.size / min(h, w)
+        x = F.interpolate(x, size=(round(h * scale), round(w * scale)), mode="bicubic", align_corners=False,
+                          antialias=True)
+        h, w = x.shape[-2:]
+        top, left = (h - self.size) // 2, (w - self.size) // 2
+        x = x[..., top:top + self.size, left:left + self.size].clamp(0.0, 1.0)
+        return (x - self._mean) / self._std
+
+    @torch.no_grad()
+    def encode(self, images: np.ndarray) -> np.ndarray:
+        if images.ndim == 3:
+            images = images[None]
+        return self.model.encode_image(self.preprocess(images)).float().cpu().numpy()
+
+
+class FlareStack:
+    """Flare feature of the last three embeddings: [f_{t-2}, f_{t-2} - f_{t-1}, f_{t-1}, f_{t-1} - f_t, f_t].
+
+    Differences are previous minus current, as in the reference; at reset the stack is [f0, 0, f0, 0, f0].
+    """
+
+    def __init__(self) -> None:
+        self._f: list[np.ndarray] = []
+
+    def reset(self, f0: np.ndarray) -> np.ndarray:
+        self._f = [f0.copy(), f0.copy()]
+        zero = np.zeros_like(f0)
+        return np.concatenate([f0, zero, f0, zero, f0]).astype(np.float32)
+
+    def push(self, f: np.ndarray) -> np.ndarray:
+        if not self._f:
+            raise RuntimeError("FlareStack.push before reset")
+        f2, f1 = self._f
+        self._f = [f1, f.copy()]
+        return np.concatenate([f2, f2 - f1, f1, f1 - f, f]).astype(np.float32)

@@ -1,0 +1,69 @@
+"""The paper's reward and termination rules as pure functions of named quantities (spec sections 2.5, 2.6, 9).
+
+Kept free of MuJoCo so each rule can be tested on hand-made situations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from envs import constants as C
+
+
+@dataclass(frozen=True)
+class StepOutcome:
+    """Reward, gymnasium flags, and the cause that ended the episode (None while it runs)."""
+
+    reward: float
+    terminated: bool
+    truncated: bool
+    cause: str | None
+
+    @property
+    def is_success(self) -> bool:
+        return self.cause == "success"
+
+
+CAUSES = ("success", "moved_object", "fell", "ik_failure", "timeout")
+
+
+def shaped_reward(*, n_contacts: int, prev_n_contacts: int, dz: float, touched_2_before: bool, dist: float,
+                  prev_dist: float, goal: bool) -> float:
+    """Paper's shaped reward for one step.
+
+    - contact change n_t - n_{t-1};
+    - lift 1000 * dz, scaled by n_t / 5 when positive and n_t >= 2; unscaled when negative once 2 fingertips have
+      touched (``touched_2_before`` includes this step);
+    - 100 * (d_{t-1} - d_t), the hand-axis distance shaping, only until 2 fingertips have touched;
+    - +1 on reaching the goal.
+    """
+    reward = float(n_contacts - prev_n_contacts)
+    h = dz * 1000.0
+    if h > 0 and n_contacts >= 2:
+        reward += h * n_contacts / 5.0
+    elif h < 0 and touched_2_before:
+        reward += h
+    if not touched_2_before:
+        reward += 100.0 * (prev_dist - dist)
+    if goal:
+        reward += 1.0
+    return reward
+
+
+def step_outcome(*, steps: int, object_z: float, lift_target_z: float, ik_failed: bool, max_steps: int,
+                 shaped: float) -> StepOutcome:
+    """Apply the reference's evaluation order: timeout, moved object, then the shaped reward with goal/IK ends.
+
+    Timeouts are reported as ``truncated`` (the reference stored them as terminals; we fix that knowingly).
+    IK failure ends the episode without a penalty, as in the reference.
+    """
+    if steps >= max_steps:
+        return StepOutcome(-1.0, False, True, "timeout")
+    if object_z < C.MOVED_OBJECT_HEIGHT:
+        cause = "fell" if object_z < C.FALLEN_OBJECT_HEIGHT else "moved_object"
+        return StepOutcome(-1.0, True, False, cause)
+    if object_z > lift_target_z:
+        return StepOutcome(shaped, True, False, "success")
+    if ik_failed:
+        return StepOutcome(shaped, True, False, "ik_failure")
+    return StepOutcome(shaped, False, False, None)

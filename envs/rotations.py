@@ -1,0 +1,52 @@
+"""Rotation helpers in the reference's Euler convention: R = Rx(roll) @ Ry(pitch) @ Rz(yaw), angles (yaw, pitch, roll).
+
+Hand-written numpy (a few microseconds) because they run every env step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def ypr_to_matrix(ypr: np.ndarray) -> np.ndarray:
+    """(yaw, pitch, roll) [rad] -> 3x3 rotation matrix Rx(roll) Ry(pitch) Rz(yaw)."""
+    y, p, r = ypr
+    cy, sy, cp, sp, cr, sr = np.cos(y), np.sin(y), np.cos(p), np.sin(p), np.cos(r), np.sin(r)
+    return np.array([
+        [cp * cy, -cp * sy, sp],
+        [cr * sy + sr * sp * cy, cr * cy - sr * sp * sy, -sr * cp],
+        [sr * sy - cr * sp * cy, sr * cy + cr * sp * sy, cr * cp],
+    ])
+
+
+def matrix_to_ypr(R: np.ndarray) -> np.ndarray:
+    """Inverse of ``ypr_to_matrix`` (pitch in [-pi/2, pi/2])."""
+    pitch = np.arcsin(np.clip(R[0, 2], -1.0, 1.0))
+    yaw = np.arctan2(-R[0, 1], R[0, 0])
+    roll = np.arctan2(-R[1, 2], R[2, 2])
+    return np.array([yaw, pitch, roll])
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) -> rotation matrix."""
+    w, x, y, z = np.asarray(q, dtype=np.float64) / np.linalg.norm(q)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def matrix_to_quat(R: np.ndarray) -> np.ndarray:
+    """Rotation matrix -> unit quaternion (w, x, y, z) with w >= 0."""
+    import mujoco
+
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=np.float64).ravel())
+    return q if q[0] >= 0 else -q
+
+
+def yaw_matrix(yaw: float) -> np.ndarray:
+    """Rotation about world z."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
