@@ -19,6 +19,10 @@ from envs.robot.hand import EEF_POS, EEF_QUAT
 from envs.robot.icub import load_icub_upper_body
 
 
+READY_POSTURE = np.array([0.3, 0.0, -0.8, 0.4, 0.3, 1.0, -0.3, 0.0, 0.0])
+"""A reaching posture over the table (torso pitch/yaw + 7 arm joints), the IK's fallback start."""
+
+
 @dataclass
 class IKResult:
     """Joint targets (order ``constants.IK_JOINTS``), position residual [m], orientation residual [rad], success."""
@@ -99,6 +103,20 @@ class ArmIK:
         return self._iterate(pos, rot, self.step_iterations, [self.task, self.posture])
 
     def solve_reset(self, pos: np.ndarray, rot: np.ndarray) -> IKResult:
-        """Reach a distant target, regularising the torso towards upright (the reference's "reset mode")."""
+        """Reach a distant target, regularising the torso towards upright (the reference's "reset mode").
+
+        Differential IK from the initial arm posture can stall in a local minimum at the joint limits, so a second
+        start from a reaching posture over the table is tried when the first misses by more than 5 mm; the better
+        of the two is kept.
+        """
+        start = self.configuration.q.copy()
         self.posture.set_target(np.zeros(self.model.nq))
-        return self._iterate(pos, rot, self.reset_iterations, [self.task, self.posture])
+        best = self._iterate(pos, rot, self.reset_iterations, [self.task, self.posture])
+        if best.position_error > 0.005:
+            self.set_qpos(READY_POSTURE)
+            other = self._iterate(pos, rot, self.reset_iterations, [self.task, self.posture])
+            if other.position_error < best.position_error:
+                return other
+            self.set_qpos(start)
+            best = self._iterate(pos, rot, self.reset_iterations, [self.task, self.posture])
+        return best

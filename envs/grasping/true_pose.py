@@ -14,8 +14,10 @@ from envs.grasping.base import GraspProposal, GraspScene, NoGraspFound, Timer, i
 
 PALM_ABOVE_TOP = 0.012
 """Height of the palm (eef origin) above the object's top face at the grasp [m]."""
-BACK_OFFSET = 0.005
-"""Shift of the eef origin back towards the wrist [m], centring the object between fingertips and thumb."""
+THUMB_BEHIND_EEF = 0.026
+"""The opposed thumb hangs this far [m] behind the eef origin (towards the wrist, along -x of the eef frame)."""
+THUMB_CLEARANCE = 0.0095
+"""Thumb radius + margin [m] kept between the thumb and the near face during the descent."""
 
 
 def _top_down_rotation(finger_dir: np.ndarray) -> np.ndarray:
@@ -40,10 +42,12 @@ class TruePoseGenerator:
             across = R[:, narrow].copy()
             across[2] = 0.0
             top = center[2] + ext[2] / 2.0
+            # Shift the eef back so the descending thumb clears the near face and the fingers reach the far one.
+            back = max(0.0, ext[narrow] / 2.0 + THUMB_CLEARANCE - THUMB_BEHIND_EEF)
             chosen = None
             for sign in (1.0, -1.0):
                 rot = _top_down_rotation(sign * across)
-                pos = np.array([center[0], center[1], top + PALM_ABOVE_TOP]) - BACK_OFFSET * rot[:, 0]
+                pos = np.array([center[0], center[1], top + PALM_ABOVE_TOP]) - back * rot[:, 0]
                 if is_reachable(scene, pos + np.array([0, 0, 0.1]), rot) and is_reachable(scene, pos, rot):
                     chosen = (pos, rot)
                     break

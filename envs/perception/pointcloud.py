@@ -1,0 +1,43 @@
+"""Segmented object point cloud from the head camera's depth image, in world coordinates.
+
+The grasp generators see the object only through this cloud (as the reference planners do, spec 4.1), so the
+noise and downsampling options here are how a user makes perception harder or cheaper. Unlike the reference, the
+cloud stays in the world frame (no shift to the iCub root frame) because every consumer here works in world
+coordinates.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from envs.errors import GpaynError
+from envs.perception.camera import depth_to_points
+
+
+class EmptyPointCloud(GpaynError):
+    """The object mask selected no valid depth pixels (object out of view, occluded, or not rendered)."""
+
+
+def object_point_cloud(depth: np.ndarray, mask: np.ndarray, cam_pos: np.ndarray, cam_rot: np.ndarray, *,
+                       noise_std: float = 0.0, max_points: int | None = None,
+                       rng: np.random.Generator | None = None) -> np.ndarray:
+    """World-frame points (N, 3) of the masked, finite, positive depth pixels.
+
+    ``noise_std`` [m] adds isotropic Gaussian noise to every point; ``max_points`` keeps a uniform random subset.
+    Raises ``EmptyPointCloud`` when no pixel survives, so callers can resample the scene instead of fitting nothing.
+    """
+    depth = np.asarray(depth, dtype=np.float64)
+    mask = np.asarray(mask, dtype=bool)
+    if depth.shape != mask.shape:
+        raise ValueError(f"depth {depth.shape} and mask {mask.shape} differ in shape")
+    valid = mask & np.isfinite(depth) & (depth > 0.0)
+    if not valid.any():
+        raise EmptyPointCloud(f"the object mask has no valid depth pixels ({int(mask.sum())} masked pixels)")
+    points = depth_to_points(depth, valid, np.asarray(cam_pos, dtype=np.float64), np.asarray(cam_rot, dtype=np.float64))
+    if rng is None:
+        rng = np.random.default_rng()
+    if max_points is not None and len(points) > max_points:
+        points = points[rng.choice(len(points), size=max_points, replace=False)]
+    if noise_std > 0.0:
+        points = points + rng.normal(0.0, noise_std, size=points.shape)
+    return points

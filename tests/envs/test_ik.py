@@ -1,0 +1,50 @@
+"""IK reaches palm-down targets over the table, respects joint limits, and reports failure out of reach."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from envs import constants as C
+from envs.ik import ArmIK
+
+PALM_DOWN = np.column_stack([[-1.0, 0, 0], [0, 1.0, 0], [0, 0, -1.0]])
+
+
+@pytest.fixture(scope="module")
+def ik() -> ArmIK:
+    return ArmIK()
+
+
+def _q0() -> np.ndarray:
+    return np.array([C.INITIAL_QPOS[j] for j in C.IK_JOINTS])
+
+
+@pytest.mark.parametrize("target", [(-0.30, 0.0, 1.05), (-0.35, 0.05, 1.10), (-0.40, -0.05, 1.05),
+                                    (-0.30, 0.10, 1.02), (-0.38, 0.08, 1.12)])
+def test_reaches_workspace_targets(ik: ArmIK, target: tuple[float, float, float]) -> None:
+    ik.set_qpos(_q0())
+    res = ik.solve_reset(np.array(target), PALM_DOWN)
+    assert res.success and res.position_error < 0.005 and res.orientation_error < 0.05, res
+    pos, rot = ik.forward(res.qpos)
+    np.testing.assert_allclose(pos, target, atol=0.005)
+    lo = np.array([C.JOINT_RANGE[j][0] for j in C.IK_JOINTS]) - 1e-6
+    hi = np.array([C.JOINT_RANGE[j][1] for j in C.IK_JOINTS]) + 1e-6
+    hi[0] = C.IK_TORSO_PITCH_MAX + 1e-6
+    assert np.all(res.qpos >= lo) and np.all(res.qpos <= hi)
+
+
+def test_tracks_small_steps_from_warm_start(ik: ArmIK) -> None:
+    ik.set_qpos(_q0())
+    start = np.array([-0.35, 0.0, 1.05])
+    assert ik.solve_reset(start, PALM_DOWN).success
+    for k in range(1, 51):  # 2 mm per step, as the policy's largest action
+        res = ik.solve(start + np.array([0.0, 0.0, 0.002 * k]), PALM_DOWN)
+        assert res.position_error < 0.002 and res.iterations <= 3
+
+
+@pytest.mark.parametrize("target", [(-1.0, 0.0, 1.0), (0.3, 0.5, 0.5), (-0.3, 0.0, 1.6)])
+def test_reports_failure_out_of_reach(ik: ArmIK, target: tuple[float, float, float]) -> None:
+    ik.set_qpos(_q0())
+    res = ik.solve_reset(np.array(target), PALM_DOWN)
+    assert not res.success and res.position_error >= C.IK_FAILURE_RESIDUAL
