@@ -10,6 +10,7 @@ minimum-jerk move, 50 x 1 mm approach), to the 5 cm pre-grasp pose with the fing
 from __future__ import annotations
 
 import logging
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -53,7 +54,8 @@ class ICubGraspEnv(gym.Env):
                  clip_device: str = "cpu") -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"unknown render_mode {render_mode!r}; valid choices: None, 'rgb_array'")
-        self.config = EnvConfig(object=object, grasp_generator=grasp_generator, obs_mode=obs_mode,  # type: ignore[arg-type]
+        self.config = EnvConfig(object=object, grasp_generator=grasp_generator,
+                                obs_mode=obs_mode,  # type: ignore[arg-type]
                                 include_images=include_images, max_episode_steps=max_episode_steps,
                                 clip_weights=clip_weights, clip_device=clip_device)
         self.render_mode = render_mode
@@ -157,9 +159,9 @@ class ICubGraspEnv(gym.Env):
 
     def _hand_axis_distance(self) -> float:
         """Distance of the object centre estimate from the hand's z axis (the reward's shaping term)."""
-        pos, rot = self.eef_pose()
-        local = rot.T @ (self._object_center - pos)
-        return float(np.linalg.norm(local[:2]))
+        rot = self.data.site_xmat[self._site].reshape(3, 3)
+        local = rot[:, :2].T @ (self._object_center - self.data.site_xpos[self._site])
+        return math.hypot(local[0], local[1])
 
     # --- control ----------------------------------------------------------------------------------------------------
     def _apply(self, delta: np.ndarray) -> bool:
@@ -199,14 +201,16 @@ class ICubGraspEnv(gym.Env):
                            max_steps=self.config.max_episode_steps, shaped=shaped)
         return out, touch
 
-    # --- observation ----------------------------------------------------------------------------------------------------
+    # --- observation -----------------------------------------------------------------------------------------------
     def _observation(self, touch: np.ndarray, first: bool = False) -> dict[str, np.ndarray]:
-        pos, rot = self.eef_pose()
+        cartesian = np.empty(6, np.float32)
+        cartesian[:3] = self.data.site_xpos[self._site]
+        cartesian[3:] = matrix_to_ypr(self.data.site_xmat[self._site].reshape(3, 3))
         obs = {
-            "joints": self.hand_positions().astype(np.float32),
-            "touch": touch.astype(np.float32),
-            "cartesian": np.concatenate([pos, matrix_to_ypr(rot)]).astype(np.float32),
-            "object_center": self._object_center.astype(np.float32),
+            "joints": self.data.actuator_length[self._hand_act].astype(np.float32),
+            "touch": touch,
+            "cartesian": cartesian,
+            "object_center": self._object_center_f32.copy(),
         }
         if self.clip is not None or self.config.include_images:
             image = self.camera.rgb(self.data)
@@ -271,6 +275,7 @@ class ICubGraspEnv(gym.Env):
             return False
         self.proposal = proposal
         self._object_center = proposal.object_center.copy()
+        self._object_center_f32 = self._object_center.astype(np.float32)
         # Minimum-jerk joint-space move to the 10 cm pre-grasp (fingers held open).
         q0, qf = d.ctrl[self._ik_act].copy(), res.qpos
         for i in range(1, _MINJERK_STEPS + 1):

@@ -18,7 +18,6 @@ from envs import constants as C
 from envs.robot.hand import EEF_POS, EEF_QUAT
 from envs.robot.icub import load_icub_upper_body
 
-
 READY_POSTURE = np.array([0.3, 0.0, -0.8, 0.4, 0.3, 1.0, -0.3, 0.0, 0.0])
 """A reaching posture over the table (torso pitch/yaw + 7 arm joints), the IK's fallback start."""
 
@@ -54,7 +53,7 @@ class ArmIK:
     """Differential IK with warm start. ``solve`` for per-step tracking, ``solve_reset`` for long moves."""
 
     def __init__(self, *, position_cost: float = 1.0, orientation_cost: float = 0.5, tol_pos: float = 5e-4,
-                 tol_rot: float = 5e-3, step_iterations: int = 10, reset_iterations: int = 300) -> None:
+                 tol_rot: float = 5e-3, step_iterations: int = 3, reset_iterations: int = 300) -> None:
         self.model = _ik_model()
         self.configuration = mink.Configuration(self.model)
         self.task = mink.FrameTask(C.EEF_SITE, "site", position_cost=position_cost,
@@ -64,6 +63,12 @@ class ArmIK:
         self.tol_pos, self.tol_rot = tol_pos, tol_rot
         self.step_iterations, self.reset_iterations = step_iterations, reset_iterations
         self._site = self.model.site(C.EEF_SITE).id
+        self._rot_weight = float(np.sqrt(orientation_cost / position_cost))
+        self._dls_eye = 1e-6 * np.eye(6)
+        self.fallback_residual = 0.002
+        """DLS position residual [m] above which a step falls back to mink's QP iterations."""
+        self._jac = np.zeros((6, self.model.nv))
+        self._q_lo, self._q_hi = self.model.jnt_range[:, 0].copy(), self.model.jnt_range[:, 1].copy()
 
     def set_qpos(self, qpos: np.ndarray) -> None:
         """Warm-start from these 9 joint values (e.g. the measured arm configuration)."""
@@ -98,9 +103,53 @@ class ArmIK:
         return IKResult(cfg.q.copy(), pos_err, float(np.arccos(cos)), pos_err < C.IK_FAILURE_RESIDUAL, it)
 
     def solve(self, pos: np.ndarray, rot: np.ndarray) -> IKResult:
-        """Track a target pose from the previous solution (few iterations; the target moves <= 2 mm per step)."""
-        self.posture.set_target(self.configuration.q)
-        return self._iterate(pos, rot, self.step_iterations, [self.task, self.posture])
+        """Track a target pose from the previous solution (the target moves <= 2 mm / 0.01 rad per step).
+
+        Per-step tracking uses a few damped-least-squares iterations with joint-limit clamping on the same model
+        instead of mink's QP: for steps this small the limits act as box clamps, and the QP set-up would cost more
+        than the 5 physics steps it serves (see ``benchmarks/env_step.py``). Large moves use ``solve_reset``.
+        """
+        cfg = self.configuration
+        model, data = self.model, cfg.data
+        q = cfg.q.copy()
+        w = self._rot_weight
+        tol_pos2, tol_rot2 = self.tol_pos**2, self.tol_rot**2
+        err = self._pose_error(pos, rot, data)
+        it = 0
+        while it < self.step_iterations and (err[:3] @ err[:3] >= tol_pos2 or err[3:] @ err[3:] >= tol_rot2):
+            it += 1
+            mujoco.mj_jacSite(model, data, self._jac[:3], self._jac[3:], self._site)
+            J = self._jac
+            J[3:] *= w
+            err[3:] *= w
+            dq = J.T @ np.linalg.solve(J @ J.T + self._dls_eye, err)
+            # Joints that would cross a limit are frozen and the step re-solved with the others (one active-set
+            # pass), so the remaining joints take over the motion instead of the error piling up.
+            blocked = ((q + dq < self._q_lo) & (dq < 0)) | ((q + dq > self._q_hi) & (dq > 0))
+            if blocked.any():
+                J[:, blocked] = 0.0
+                dq = J.T @ np.linalg.solve(J @ J.T + self._dls_eye, err)
+            q += dq
+            np.clip(q, self._q_lo, self._q_hi, out=q)
+            data.qpos[:] = q
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_comPos(model, data)
+            err = self._pose_error(pos, rot, data)
+        pos_err = float(np.sqrt(err[:3] @ err[:3]))
+        if pos_err > self.fallback_residual:
+            # Near joint limits the clamped DLS can stall; mink's QP redistributes the motion properly.
+            self.posture.set_target(q)
+            return self._iterate(pos, rot, self.reset_iterations // 10, [self.task, self.posture])
+        return IKResult(q.copy(), pos_err, float(np.sqrt(err[3:] @ err[3:])), pos_err < C.IK_FAILURE_RESIDUAL, it)
+
+    def _pose_error(self, pos: np.ndarray, rot: np.ndarray, data: mujoco.MjData) -> np.ndarray:
+        """[target - position, rotation vector of R_target R^T] in the world frame."""
+        err = np.empty(6)
+        err[:3] = pos - data.site_xpos[self._site]
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, (rot @ data.site_xmat[self._site].reshape(3, 3).T).ravel())
+        mujoco.mju_quat2Vel(err[3:], quat, 1.0)
+        return err
 
     def solve_reset(self, pos: np.ndarray, rot: np.ndarray) -> IKResult:
         """Reach a distant target, regularising the torso towards upright (the reference's "reset mode").

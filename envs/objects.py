@@ -80,8 +80,8 @@ PROXIES: dict[str, ObjectSpec] = {
     ), rgba=(0.95, 0.95, 0.95, 1)),
     # Standing on handle + battery (reference pose): body barrel along x on top, handle down, battery at the base.
     "035_power_drill": ObjectSpec("035_power_drill", 0.895, (0.184, 0.057, 0.187), (
-        Part("cylinder", (0.0285, 0.075), (0.017, 0.0, 0.062), _Y90),
-        Part("cylinder", (0.006, 0.017), (-0.075, 0.0, 0.062), _Y90),
+        Part("cylinder", (0.0285, 0.075), (0.017, 0.0, 0.065), _Y90),
+        Part("cylinder", (0.006, 0.017), (-0.075, 0.0, 0.065), _Y90),
         Part("box", (0.02, 0.0225, 0.05), (0.03, 0.0, -0.005)),
         Part("box", (0.045, 0.0285, 0.02), (0.035, 0.0, -0.0735)),
     ), rgba=(0.1, 0.6, 0.6, 1)),
@@ -114,13 +114,14 @@ def _part_volume(p: Part) -> float:
 
 
 def add_object(spec: mujoco.MjSpec, obj: ObjectSpec, pos: tuple[float, float, float]) -> mujoco.MjsBody:
-    """Add ``obj`` as a free body named ``obj.name`` at ``pos``; geoms ``<name>_collision_<i>``, mass spread by volume."""
+    """Add ``obj`` as a free body at ``pos``: geoms ``<name>_collision_<i>``, mass spread by volume."""
     body = spec.worldbody.add_body(name=obj.name, pos=list(pos))
     body.add_freejoint(name=f"{obj.name}_joint")
     if obj.parts:
         volumes = np.array([_part_volume(p) for p in obj.parts])
         for i, (part, vol) in enumerate(zip(obj.parts, volumes, strict=True)):
-            geom = body.add_geom(name=f"{obj.name}_collision_{i}", type=getattr(mujoco.mjtGeom, f"mjGEOM_{part.type.upper()}"),
+            gtype = getattr(mujoco.mjtGeom, f"mjGEOM_{part.type.upper()}")
+            geom = body.add_geom(name=f"{obj.name}_collision_{i}", type=gtype,
                                  size=list(part.size) + [0.0] * (3 - len(part.size)), pos=list(part.pos),
                                  quat=list(part.quat), mass=obj.mass * vol / volumes.sum(), rgba=list(obj.rgba))
             _set_object_contact(geom)
@@ -129,8 +130,8 @@ def add_object(spec: mujoco.MjSpec, obj: ObjectSpec, pos: tuple[float, float, fl
         for i, (verts, vol) in enumerate(zip(obj.meshes, volumes, strict=True)):
             mesh_name = f"{obj.name}_hull_{i}"
             spec.add_mesh(name=mesh_name, uservert=np.asarray(verts, dtype=np.float64).ravel().tolist())
-            geom = body.add_geom(name=f"{obj.name}_collision_{i}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh_name,
-                                 mass=obj.mass * vol / volumes.sum(), rgba=list(obj.rgba))
+            geom = body.add_geom(name=f"{obj.name}_collision_{i}", type=mujoco.mjtGeom.mjGEOM_MESH,
+                                 meshname=mesh_name, mass=obj.mass * vol / volumes.sum(), rgba=list(obj.rgba))
             _set_object_contact(geom)
     return body
 

@@ -5,13 +5,15 @@ Hand-written numpy (a few microseconds) because they run every env step.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
 def ypr_to_matrix(ypr: np.ndarray) -> np.ndarray:
     """(yaw, pitch, roll) [rad] -> 3x3 rotation matrix Rx(roll) Ry(pitch) Rz(yaw)."""
-    y, p, r = ypr
-    cy, sy, cp, sp, cr, sr = np.cos(y), np.sin(y), np.cos(p), np.sin(p), np.cos(r), np.sin(r)
+    y, p, r = (float(v) for v in ypr)
+    cy, sy, cp, sp, cr, sr = math.cos(y), math.sin(y), math.cos(p), math.sin(p), math.cos(r), math.sin(r)
     return np.array([
         [cp * cy, -cp * sy, sp],
         [cr * sy + sr * sp * cy, cr * cy - sr * sp * sy, -sr * cp],
@@ -21,9 +23,9 @@ def ypr_to_matrix(ypr: np.ndarray) -> np.ndarray:
 
 def matrix_to_ypr(R: np.ndarray) -> np.ndarray:
     """Inverse of ``ypr_to_matrix`` (pitch in [-pi/2, pi/2])."""
-    pitch = np.arcsin(np.clip(R[0, 2], -1.0, 1.0))
-    yaw = np.arctan2(-R[0, 1], R[0, 0])
-    roll = np.arctan2(-R[1, 2], R[2, 2])
+    pitch = math.asin(min(1.0, max(-1.0, float(R[0, 2]))))
+    yaw = math.atan2(-float(R[0, 1]), float(R[0, 0]))
+    roll = math.atan2(-float(R[1, 2]), float(R[2, 2]))
     return np.array([yaw, pitch, roll])
 
 

@@ -44,7 +44,8 @@ def _add_table_and_room(spec: mujoco.MjSpec) -> None:
     world = spec.worldbody
     world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.05], material="grid",
                    contype=0, conaffinity=0)
-    world.add_light(name="top", pos=[0, 0, 3.0], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, diffuse=[0.6, 0.6, 0.6])
+    world.add_light(name="top", pos=[0, 0, 3.0], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+                    diffuse=[0.6, 0.6, 0.6])
     world.add_light(name="front", pos=[-1.2, 0.0, 2.0], dir=[0.5, 0, -0.8], diffuse=[0.4, 0.4, 0.4])
     table = world.add_body(name="table", pos=list(C.TABLE_POS))
     top = table.add_geom(name="table_collision", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(C.TABLE_HALF_SIZE),
@@ -57,8 +58,9 @@ def _add_table_and_room(spec: mujoco.MjSpec) -> None:
 
 
 def _add_cameras(spec: mujoco.MjSpec, target: str) -> None:
-    spec.body("head").add_camera(name=C.CAMERA_NAME, pos=list(C.CAMERA_POS_IN_HEAD), quat=list(C.CAMERA_QUAT_IN_HEAD),
-                                 fovy=C.CAMERA_FOVY_DEG, mode=mujoco.mjtCamLight.mjCAMLIGHT_TARGETBODY, targetbody=target)
+    spec.body("head").add_camera(name=C.CAMERA_NAME, pos=list(C.CAMERA_POS_IN_HEAD),
+                                 quat=list(C.CAMERA_QUAT_IN_HEAD), fovy=C.CAMERA_FOVY_DEG,
+                                 mode=mujoco.mjtCamLight.mjCAMLIGHT_TARGETBODY, targetbody=target)
     spec.worldbody.add_camera(name=C.FRONT_CAMERA_NAME, pos=[-0.75, 0.0, 1.15], quat=[-0.5, -0.5, 0.5, 0.5], fovy=70)
     spec.worldbody.add_camera(name="side_cam", pos=[-0.35, -0.75, 1.2], xyaxes=[1, 0, 0, 0, 0.4, 0.9], fovy=55)
 

@@ -9,15 +9,18 @@ from envs.grasping.base import (
     make_generator,
     register_generator,
 )
+from envs.grasping.superquadric import SuperquadricGenerator
 from envs.grasping.true_pose import TruePoseGenerator
 
 register_generator(TruePoseGenerator.name, TruePoseGenerator)
+register_generator(SuperquadricGenerator.name, SuperquadricGenerator)
 
 __all__ = [
     "GraspGenerator",
     "GraspProposal",
     "GraspScene",
     "NoGraspFound",
+    "SuperquadricGenerator",
     "TruePoseGenerator",
     "available_generators",
     "make_generator",

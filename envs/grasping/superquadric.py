@@ -182,67 +182,244 @@ def _soft_l1(r: np.ndarray, scale: float) -> np.ndarray:
     return np.sign(r) * scale * np.sqrt(2.0 * (np.sqrt(1.0 + z * z) - 1.0))
 
 
-def _fit_from(points: np.ndarray, center0: np.ndarray, rot0: np.ndarray, axes0: np.ndarray, table_z: float | None,
-              resting: bool, robust_scale: float, size_prior: float) -> tuple[Superquadric, float]:
+@dataclass(frozen=True)
+class FitSettings:
+    """Weights of the fit's terms (defaults tuned on the proxies' renders and the YCB meshes)."""
+
+    voxel: float = 0.004
+    """Voxel size of the downsampling [m]: one point per voxel, so densely imaged faces do not outweigh the rest."""
+    max_points: int = 600
+    robust_scale: float = 0.003
+    """Soft-L1 scale [m]: radial distances beyond it count linearly (caps, handles, segmentation bleed)."""
+    outside_weight: float = 3.0
+    """Points outside the surface count this much more than points inside: the fit encloses the points."""
+    extent_weight: float = 1.0
+    """Keeps each semi-axis within the cloud's own extent along that axis, which a partial view leaves open."""
+    extent_tolerance: float = 0.002
+    size_prior: float = 0.01
+    """Small pull towards smaller semi-axes, to break ties along directions the cloud does not constrain."""
+    table_weight: float = 0.5
+
+
+def _upright_variants(init: tuple[np.ndarray, np.ndarray, np.ndarray]) -> list[tuple[np.ndarray, np.ndarray,
+                                                                                   np.ndarray]]:
+    """The upright box with each of its axes as the superquadric's local z (the e1 profile axis): a standing
+    cylinder wants z vertical, a lying one z along the footprint."""
+    center, rot, axes = init
+    return [(center, rot[:, perm], axes[perm]) for perm in ([0, 1, 2], [1, 2, 0], [2, 0, 1])]
+
+
+def _fit_from(points: np.ndarray, init: tuple[np.ndarray, np.ndarray, np.ndarray], table_z: float | None,
+              resting: bool, cfg: FitSettings) -> tuple[Superquadric, float]:
+    """One least-squares run. A resting object only turns about the vertical (it lies on a face); otherwise the
+    rotation is free. Parameters: centre (3), rotation (1 yaw or 3 rotation-vector), semi-axes (3), exponents (2)."""
+    center0, rot0, axes0 = init
+    n_rot = 1 if resting else 3
     span = float(np.ptp(points, axis=0).max())
     a_lo, a_hi = 1e-3, max(span, 0.01) * 1.5
-    x0 = np.concatenate([center0, np.zeros(3), np.clip(axes0, a_lo * 2, a_hi * 0.99), [0.5, 0.5]])
-    lo = np.concatenate([center0 - span, -np.full(3, np.pi), np.full(3, a_lo), np.full(2, EPS_BOUNDS[0])])
-    hi = np.concatenate([center0 + span, np.full(3, np.pi), np.full(3, a_hi), np.full(2, EPS_BOUNDS[1])])
+    x0 = np.concatenate([center0, np.zeros(n_rot), np.clip(axes0, a_lo * 2, a_hi * 0.99), [0.5, 0.5]])
+    lo = np.concatenate([center0 - span, -np.full(n_rot, np.pi), np.full(3, a_lo), np.full(2, EPS_BOUNDS[0])])
+    hi = np.concatenate([center0 + span, np.full(n_rot, np.pi), np.full(3, a_hi), np.full(2, EPS_BOUNDS[1])])
     x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
-    n = len(points)
-    table_weight = np.sqrt(n) * 0.5
-    prior_weight = np.sqrt(n) * size_prior
-    down = np.array([0.0, 0.0, -1.0])
+    root_n = np.sqrt(len(points))
+    up = np.array([0.0, 0.0, 1.0])
     top_z = float(np.quantile(points[:, 2], 0.995))
 
     def unpack(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        return x[:3], rot0 @ Rotation.from_rotvec(x[3:6]).as_matrix(), x[6:9], x[9:11]
+        if resting:
+            rot = Rotation.from_euler("z", x[3]).as_matrix() @ rot0
+        else:
+            rot = rot0 @ Rotation.from_rotvec(x[3:6]).as_matrix()
+        return x[:3], rot, x[3 + n_rot:6 + n_rot], x[6 + n_rot:8 + n_rot]
 
     def residuals(x: np.ndarray) -> np.ndarray:
         c, R, a, e = unpack(x)
-        r = _soft_l1(_radial_distance((points - c) @ R, a, e), robust_scale)
-        extra = [prior_weight * a.sum()]
+        local = (points - c) @ R
+        d = _radial_distance(local, a, e)
+        r = _soft_l1(np.where(d > 0.0, cfg.outside_weight * d, d), cfg.robust_scale)
+        # The superquadric reaches exactly a_i along its axis i: it may not reach past the cloud there.
+        hi_ext, lo_ext = local.max(axis=0), -local.min(axis=0)
+        over = np.maximum(0.0, np.concatenate([a - hi_ext, a - lo_ext]) - cfg.extent_tolerance)
+        extra = [cfg.extent_weight * root_n * over, [cfg.size_prior * root_n * a.sum()]]
         if table_z is not None:
-            gap = c[2] - _support(R.T @ down, a, e) - table_z
+            gap = c[2] - _support(R.T @ -up, a, e) - table_z
             if resting:
-                # Resting object: span exactly from the table to the top of the cloud.
-                extra += [table_weight * gap, table_weight * (c[2] + _support(R.T @ -down, a, e) - top_z)]
+                # Resting object: span from the table to the top of the cloud.
+                top = c[2] + _support(R.T @ up, a, e) - top_z
+                extra.append(cfg.table_weight * root_n * np.array([gap, top]))
             else:
-                extra.append(table_weight * min(gap, 0.0))  # only forbid going through the table
-        return np.append(r, extra)
+                extra.append([cfg.table_weight * root_n * min(gap, 0.0)])  # only forbid going through the table
+        return np.concatenate([r, *extra])
 
-    sol = least_squares(residuals, x0, bounds=(lo, hi), x_scale="jac", max_nfev=200, xtol=1e-8, ftol=1e-8)
+    sol = least_squares(residuals, x0, bounds=(lo, hi), x_scale="jac", max_nfev=100, xtol=1e-8, ftol=1e-8)
     c, R, a, e = unpack(sol.x)
     rms = float(np.sqrt(np.mean(_radial_distance((points - c) @ R, a, e) ** 2)))
     return Superquadric(c.copy(), R, a.copy(), e.copy(), rms), float(sol.cost)
 
 
-def fit_superquadric(points: np.ndarray, *, table_z: float | None = C.TABLE_TOP_Z, voxel: float = 0.004,
-                     max_points: int = 600, robust_scale: float = 0.003, size_prior: float = 0.05,
-                     rng: np.random.Generator | None = None) -> Superquadric:
+def fit_superquadric(points: np.ndarray, *, table_z: float | None = C.TABLE_TOP_Z,
+                     settings: FitSettings | None = None, rng: np.random.Generator | None = None) -> Superquadric:
     """Least-squares superquadric through a (partial) object cloud (N, 3) in the world frame.
 
     ``table_z`` is the supporting plane's height (None: free-floating cloud). If the cloud reaches within
-    ``RESTING_TOLERANCE`` of it, the superquadric's lowest point is pulled onto it; otherwise it is only kept above it.
-    The cloud is voxel-downsampled (``voxel`` [m]) and capped at ``max_points`` for speed and even weighting.
+    ``RESTING_TOLERANCE`` of it, the superquadric spans from the table to the top of the cloud; otherwise it is only
+    kept above the table. A resting object is fitted upright (turning about the vertical only) from its footprint
+    box, with each box axis tried as the profile axis; a free cloud from the footprint box and its PCA box. The run
+    with the lowest cost is kept.
     """
+    cfg = settings or FitSettings()
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     points = points[np.isfinite(points).all(axis=1)]
     if len(points) < MIN_POINTS:
         raise EmptyPointCloud(f"need at least {MIN_POINTS} points to fit a superquadric, got {len(points)}")
-    pts = _voxel_downsample(points, voxel) if voxel > 0 else points
+    pts = _voxel_downsample(points, cfg.voxel) if cfg.voxel > 0 else points
     if len(pts) < MIN_POINTS:
         pts = points
-    if len(pts) > max_points:
+    if len(pts) > cfg.max_points:
         rng = rng or np.random.default_rng(0)
-        pts = pts[rng.choice(len(pts), size=max_points, replace=False)]
+        pts = pts[rng.choice(len(pts), size=cfg.max_points, replace=False)]
     resting = table_z is not None and points[:, 2].min() < table_z + RESTING_TOLERANCE
-    inits = [_upright_box(pts, table_z), _pca_box(pts)]
     best: tuple[Superquadric, float] | None = None
-    for center0, rot0, axes0 in inits:
-        fit = _fit_from(pts, center0, rot0, axes0, table_z, resting, robust_scale, size_prior)
+    upright = _upright_box(pts, table_z)
+    inits = _upright_variants(upright) if resting else [upright, _pca_box(pts)]
+    for init in inits:
+        fit = _fit_from(pts, init, table_z, resting, cfg)
         if best is None or fit[1] < best[1]:
             best = fit
     assert best is not None
     return best[0]
+
+
+# --- hand poses on the superquadric --------------------------------------------------------------------------------
+
+MAX_GRASP_WIDTH = 0.08
+"""Widest object span [m] the hand closes around (thumb to fingertips); wider candidates are dropped."""
+TALL_OBJECT_HEIGHT = 0.15
+"""Objects taller than this [m] prefer lateral grasps; lower ones top-down."""
+TYPE_PREFERENCE = 0.5
+"""Score bonus of the preferred approach type (the width term spans [0, 1])."""
+THUMB_UP_BONUS = 0.1
+"""Lateral grasps with the thumb on top suit the right hand's wrist range better."""
+LATERAL_PALM_GAP = PALM_ABOVE_TOP
+"""Gap between the palm and the side face at a lateral grasp [m], as above the top face for top-down ones."""
+LATERAL_MIN_HEIGHT = 0.04
+"""Lowest eef height above the table for lateral grasps [m]: the hand's little-finger side hangs below it."""
+PREGRASP_CHECK_DISTANCE = 0.10
+"""The env's IK target at reset is the pre-grasp this far out [m]; both it and the grasp must be reachable."""
+
+_UP = np.array([0.0, 0.0, 1.0])
+
+
+@dataclass(frozen=True)
+class GraspCandidate:
+    kind: str
+    """"top" (palm down) or "side" (palm facing a side face)."""
+    position: np.ndarray
+    rotation: np.ndarray
+    width: float
+    """Object span along the fingers' direction, between thumb and fingertips [m]."""
+    score: float
+
+
+def _horizontal(v: np.ndarray) -> np.ndarray | None:
+    h = np.array([v[0], v[1], 0.0])
+    n = np.linalg.norm(h)
+    return h / n if n > 1e-6 else None
+
+
+def _back_shift(half_width: float) -> float:
+    """Shift of the eef towards the wrist so the thumb clears the near face and the fingers reach the far one."""
+    return max(0.0, half_width + THUMB_CLEARANCE - THUMB_BEHIND_EEF)
+
+
+def _width_score(width: float) -> float:
+    return 1.0 - width / MAX_GRASP_WIDTH
+
+
+def grasp_candidates(sq: Superquadric, table_z: float = C.TABLE_TOP_Z) -> list[GraspCandidate]:
+    """Top-down and lateral hand poses on ``sq``, best score first (reachability is not checked here)."""
+    height = sq.top_z - table_z
+    low = height <= TALL_OBJECT_HEIGHT
+    # The two most horizontal local axes span the object's footprint.
+    horiz_axes = np.argsort(np.abs(sq.rotation[2]))[:2]
+    out: list[GraspCandidate] = []
+    for k in horiz_axes:
+        axis = _horizontal(sq.rotation[:, k])
+        if axis is None:
+            continue
+        for sign in (1.0, -1.0):
+            d = sign * axis
+            # Top-down: palm down, fingers along d; the hand closes across the object's extent along d.
+            half = sq.support(d)
+            if 2 * half <= MAX_GRASP_WIDTH:
+                rot = np.column_stack([d, np.cross(-_UP, d), -_UP])
+                pos = np.array([sq.center[0], sq.center[1], sq.top_z + PALM_ABOVE_TOP]) - _back_shift(half) * d
+                score = _width_score(2 * half) + (TYPE_PREFERENCE if low else 0.0)
+                out.append(GraspCandidate("top", pos, rot, 2 * half, score))
+            # Lateral: palm facing the side face whose outward normal is d, fingers horizontal across it.
+            for thumb_up in (True, False):
+                x = np.cross(_UP, d) * (1.0 if thumb_up else -1.0)
+                half_x = sq.support(x)
+                if 2 * half_x > MAX_GRASP_WIDTH:
+                    continue
+                z = -d
+                rot = np.column_stack([x, np.cross(z, x), z])
+                pos = sq.center + d * (sq.support(d) + LATERAL_PALM_GAP) - _back_shift(half_x) * x
+                pos[2] = max(sq.center[2], table_z + LATERAL_MIN_HEIGHT)
+                score = (_width_score(2 * half_x) + (0.0 if low else TYPE_PREFERENCE)
+                         + (THUMB_UP_BONUS if thumb_up else 0.0))
+                out.append(GraspCandidate("side", pos, rot, 2 * half_x, score))
+    return sorted(out, key=lambda c: -c.score)
+
+
+class SuperquadricGenerator:
+    """Perception-based generator: depth cloud -> superquadric -> best reachable analytic hand pose.
+
+    ``noise_std`` [m] and ``max_points`` degrade/downsample the cloud (see ``object_point_cloud``); ``seed`` seeds
+    the generator's own sampling, so it does not draw from (and shift) the environment's random stream.
+    """
+
+    name = "superquadric"
+
+    def __init__(self, *, noise_std: float = 0.0, max_points: int | None = None,
+                 settings: FitSettings | None = None, table_z: float = C.TABLE_TOP_Z, seed: int = 0) -> None:
+        self.noise_std, self.max_points, self.table_z = noise_std, max_points, table_z
+        self.settings = settings or FitSettings()
+        self.rng = np.random.default_rng(seed)
+
+    def cloud(self, scene: GraspScene) -> np.ndarray:
+        if scene.render_depth is None:
+            raise GpaynError(f"the {self.name!r} generator needs the head camera's depth (offscreen rendering, "
+                             "e.g. MUJOCO_GL=egl)")
+        depth, mask = scene.render_depth()
+        cam = scene.data.camera(C.CAMERA_NAME)
+        return object_point_cloud(depth, mask, cam.xpos, cam.xmat.reshape(3, 3), noise_std=self.noise_std,
+                                  max_points=self.max_points, rng=self.rng)
+
+    def propose(self, scene: GraspScene) -> GraspProposal:
+        with Timer() as t:
+            try:
+                points = self.cloud(scene)
+                sq = fit_superquadric(points, table_z=self.table_z, settings=self.settings, rng=self.rng)
+            except EmptyPointCloud as exc:
+                raise NoGraspFound(f"{self.name}: {exc}") from exc
+            candidates = grasp_candidates(sq, self.table_z)
+            chosen, checked = None, 0
+            for cand in candidates:
+                checked += 1
+                proposal = GraspProposal(position=cand.position, rotation=cand.rotation, object_center=sq.center,
+                                         score=cand.score, generator=self.name)
+                if (is_reachable(scene, proposal.pregrasp_position(PREGRASP_CHECK_DISTANCE), cand.rotation)
+                        and is_reachable(scene, cand.position, cand.rotation)):
+                    chosen = cand
+                    break
+        if chosen is None:
+            raise NoGraspFound(f"{self.name}: none of {len(candidates)} candidates on the superquadric of "
+                               f"{scene.object.name} (centre {sq.center.round(3).tolist()}) is reachable")
+        log.debug("%s: %s grasp, width %.3f m, %d/%d candidates checked, %.2f s", self.name, chosen.kind,
+                  chosen.width, checked, len(candidates), t.elapsed)
+        extras = {"superquadric": sq.as_dict(), "grasp_kind": chosen.kind, "grasp_type": int(chosen.kind == "top"),
+                  "grasp_width": chosen.width, "n_points": len(points), "candidates": len(candidates),
+                  "candidates_checked": checked}
+        return GraspProposal(position=chosen.position, rotation=chosen.rotation, object_center=sq.center.copy(),
+                             score=chosen.score, generator=self.name, elapsed_s=t.elapsed, extras=extras)

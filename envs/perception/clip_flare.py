@@ -1,16 +1,18 @@
 """CLIP ViT-B/32 image embeddings (open-clip-torch) and the reference's Flare stacking of t, t-1, t-2.
 
-Weights, in order: an explicit file, the ``GPAYN_CLIP_WEIGHTS`` file, the usual open_clip "openai" download (skipped
-when ``HF_HUB_OFFLINE=1``), else the same architecture with random weights. ``ClipEncoder.source`` and a log
-warning say which one is in use. Embeddings are the projected 512-d image features, not L2-normalised (as the
-reference); images are encoded in one batched forward pass.
+Weights, in order: an explicit file, the ``GPAYN_CLIP_WEIGHTS`` file, the usual open_clip "openai" download
+(skipped when ``HF_HUB_OFFLINE=1`` or the hub is unreachable), else the same architecture with random weights.
+``ClipEncoder.source`` and a log warning say which one is in use. Embeddings are the projected 512-d image
+features, not L2-normalised (as the reference); images are encoded in one batched forward pass.
 """
 
 from __future__ import annotations
 
 import logging
 import os
+import socket
 from pathlib import Path
+from urllib.parse import urlparse
 
 import numpy as np
 import torch
@@ -25,6 +27,18 @@ _MEAN = (0.48145466, 0.4578275, 0.40821073)
 _STD = (0.26862954, 0.26130258, 0.27577711)
 
 
+def _hub_reachable(timeout: float = 2.0) -> bool:
+    """Fast probe of the model hub, so an offline machine does not sit through the hub client's retry back-off."""
+    if os.environ.get("HF_HUB_OFFLINE", "0") in ("1", "true", "True"):
+        return False
+    host = urlparse(os.environ.get("HF_ENDPOINT", "https://huggingface.co")).hostname or "huggingface.co"
+    try:
+        socket.create_connection((host, 443), timeout=timeout).close()
+    except OSError:
+        return False
+    return True
+
+
 def _load_model(weights: str | None) -> tuple[torch.nn.Module, str]:
     import open_clip
 
@@ -34,7 +48,7 @@ def _load_model(weights: str | None) -> tuple[torch.nn.Module, str]:
             raise FileNotFoundError(f"CLIP weights file not found: {path}")
         model = open_clip.create_model(ARCH, pretrained=str(path))
         return model, f"file:{path}"
-    if os.environ.get("HF_HUB_OFFLINE", "0") not in ("1", "true", "True"):
+    if _hub_reachable():
         try:
             model = open_clip.create_model(ARCH, pretrained="openai")
             return model, "pretrained:openai"

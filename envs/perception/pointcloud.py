@@ -14,7 +14,7 @@ from envs.errors import GpaynError
 from envs.perception.camera import depth_to_points
 
 
-class EmptyPointCloud(GpaynError):
+class EmptyPointCloud(GpaynError):  # noqa: N818 - name mirrors NoGraspFound
     """The object mask selected no valid depth pixels (object out of view, occluded, or not rendered)."""
 
 
