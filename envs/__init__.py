@@ -1,9 +1,16 @@
 """The simulated iCub grasping world: ``ICubGraspEnv`` registered as ``gpayn/ICubGrasp-v0``."""
 
-import gymnasium as gym
+import os
 
-from envs.icub_grasp_env import ACTION_SCALE, ICubGraspEnv
-from envs.objects import PROXIES, get_object
+# Offscreen rendering on headless machines: MuJoCo reads MUJOCO_GL when it is first imported.
+if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+    os.environ["MUJOCO_GL"] = "egl"
+    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+
+import gymnasium as gym  # noqa: E402
+
+from envs.icub_grasp_env import ACTION_SCALE, ICubGraspEnv  # noqa: E402
+from envs.objects import PROXIES, get_object  # noqa: E402
 
 ENV_ID = "gpayn/ICubGrasp-v0"
 

@@ -9,6 +9,8 @@ import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+# Slow checks run in a reduced form by default (CI); GPAYN_FULL=1 runs them at full size.
+os.environ.setdefault("GPAYN_REDUCED", "0" if os.environ.get("GPAYN_FULL") == "1" else "1")
 
 SHARED_DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 YCB_MESHES = SHARED_DATA / "ycb_meshes"
