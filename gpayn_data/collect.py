@@ -1,0 +1,218 @@
+"""``python -m gpayn_data.collect --repo REPO_ID``: record scripted demonstrations into a LeRobot v3.0 dataset.
+
+Episode k (counted over the whole dataset) uses seed ``seed + k`` and object ``objects[k % len(objects)]``, so a
+collection is reproducible and the same whether it ran in one go, was resumed, or was split over workers (each
+worker takes a contiguous block of episodes into its own shard dataset; the shards are merged in order with
+LeRobot's aggregation). ``--episodes`` is the target total: a resumed run collects what is missing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import re
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from envs.errors import GpaynError, InvalidChoiceError
+
+log = logging.getLogger("gpayn_data.collect")
+
+REPO_ID_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*/[A-Za-z0-9][A-Za-z0-9._-]*$")
+
+
+@dataclass
+class CollectConfig:
+    repo_id: str
+    root: Path | None = None
+    """Dataset directory itself (LeRobot convention); default ``datasets/<repo_id>`` or ``$HF_LEROBOT_HOME``."""
+    objects: list[str] = field(default_factory=lambda: ["004_sugar_box"])
+    generator: str = "superquadric"
+    episodes: int = 20
+    """Target number of episodes in the dataset."""
+    seed: int = 0
+    workers: int = 1
+    images: bool = False
+    """Store the 480x640 head-camera RGB as a video feature (renders every step)."""
+    clip: bool = False
+    """Store the 512-d CLIP embedding of the head camera per frame (renders + encodes every step)."""
+    resume: bool = False
+    checkpoint_every: int = 20
+    """Episodes between finalizations (bounds what a hard kill can lose)."""
+
+    def __post_init__(self) -> None:
+        from envs.grasping import available_generators
+        from envs.objects import PROXIES
+        from gpayn_data.metadata import default_root
+
+        if not REPO_ID_RE.match(self.repo_id):
+            raise GpaynError(f"bad repo id {self.repo_id!r}: expected 'namespace/name' (letters, digits, . _ -)")
+        for obj in self.objects:
+            if obj not in PROXIES:
+                raise InvalidChoiceError("object", obj, PROXIES)
+        if self.generator not in available_generators():
+            raise InvalidChoiceError("grasp generator", self.generator, available_generators())
+        if self.episodes < 1:
+            raise GpaynError(f"--episodes must be >= 1, got {self.episodes}")
+        if self.workers < 1:
+            raise GpaynError(f"--workers must be >= 1, got {self.workers}")
+        self.root = Path(self.root) if self.root is not None else default_root(self.repo_id)
+
+    def dataset_config(self) -> dict:
+        """What defines the dataset's content (must match on resume)."""
+        return {"objects": self.objects, "generator": self.generator, "seed": self.seed, "images": self.images,
+                "clip": self.clip}
+
+    def seed_of(self, k: int) -> int:
+        return self.seed + k
+
+    def object_of(self, k: int) -> str:
+        return self.objects[k % len(self.objects)]
+
+
+def parse_args(argv: list[str] | None) -> CollectConfig:
+    ap = argparse.ArgumentParser(prog="python -m gpayn_data.collect", description=__doc__.splitlines()[0])
+    ap.add_argument("--repo", required=True, help="dataset repo id, e.g. local/icub_sugar")
+    ap.add_argument("--root", type=Path, default=None, help="dataset directory (default datasets/<repo>)")
+    ap.add_argument("--object", default="004_sugar_box", help="object name(s), comma separated")
+    ap.add_argument("--generator", default="superquadric", help="grasp generator (superquadric, vgn, true_pose)")
+    ap.add_argument("--episodes", type=int, default=20, help="target number of episodes (default 20)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--workers", type=int, default=1, help="parallel env processes")
+    ap.add_argument("--images", action="store_true", help="store head-camera video")
+    ap.add_argument("--clip", action="store_true", help="store CLIP embeddings of the head camera")
+    ap.add_argument("--resume", action="store_true", help="append to an existing dataset")
+    ap.add_argument("--checkpoint-every", type=int, default=20, help="episodes between finalizations")
+    ap.add_argument("-v", "--verbose", action="store_true")
+    a = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if a.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    return CollectConfig(repo_id=a.repo, root=a.root, objects=[o for o in a.object.split(",") if o],
+                         generator=a.generator, episodes=a.episodes, seed=a.seed, workers=a.workers,
+                         images=a.images, clip=a.clip, resume=a.resume, checkpoint_every=a.checkpoint_every)
+
+
+def prepare(cfg: CollectConfig) -> tuple[bool, list[dict], dict | None]:
+    """Decide create vs resume; returns (create, existing episode rows, existing collection record)."""
+    from gpayn_data.metadata import episodes, read_collection
+    from gpayn_data.writer import repair_dataset
+
+    root = cfg.root
+    assert root is not None
+    if not root.exists() or not any(root.iterdir()):
+        if root.exists():
+            root.rmdir()  # LeRobot refuses to create into an existing (even empty) directory
+        return True, [], None
+    collection = read_collection(root)
+    if collection is None:
+        raise GpaynError(f"{root} exists but is not a gpayn dataset; choose another --root/--repo")
+    interrupted = collection["runs"] and collection["runs"][-1]["status"] != "complete"
+    same = collection["config"] == cfg.dataset_config()
+    if not cfg.resume and not (interrupted and same):
+        raise GpaynError(f"dataset already exists at {root}; pass --resume to append to it (nothing was changed)")
+    if not same:
+        raise GpaynError(f"cannot resume {root}: it was collected with {collection['config']}, "
+                         f"this run asks for {cfg.dataset_config()}")
+    kept = repair_dataset(root)
+    if kept >= 0:
+        log.warning("repaired %s after an unclean stop: %d episodes kept", root, kept)
+    rows = episodes(root=root).to_dict("records")
+    return False, rows, collection
+
+
+def run(cfg: CollectConfig) -> int:
+    from gpayn_data import features as F
+    from gpayn_data.metadata import finish_run, start_run, write_collection
+    from gpayn_data.progress import Progress, summary_table
+
+    create, rows, collection = prepare(cfg)
+    done = len(rows)
+    if done >= cfg.episodes and not _shards_dir(cfg).exists():
+        print(f"{cfg.root}: already has {done} episodes (target {cfg.episodes}); nothing to do")
+        return 0
+    feats = F.dataset_features(images=cfg.images, clip=cfg.clip)
+    progress = Progress(total=cfg.episodes, initial=done, initial_success=sum(bool(r["success"]) for r in rows))
+    status = "interrupted"
+    t0 = time.perf_counter()
+    try:
+        if cfg.workers == 1 and not _shards_dir(cfg).exists():
+            rows = _collect_sequential(cfg, feats, create, rows, collection, progress)
+        else:
+            rows = _collect_parallel(cfg, feats, create, rows, collection, progress)
+        status = "complete"
+    except KeyboardInterrupt:
+        progress.close()
+        from gpayn_data.metadata import episodes
+
+        kept = len(episodes(root=cfg.root)) if (cfg.root / "meta/info.json").exists() else 0
+        print(f"interrupted: {kept} finished episodes are saved in {cfg.root}; run the same command with --resume "
+              "to continue", file=sys.stderr)
+        return 130
+    finally:
+        if (cfg.root / "meta/info.json").exists():
+            from gpayn_data.metadata import episodes, read_collection
+
+            coll = read_collection(cfg.root) or start_run(None, cfg.dataset_config(), 0)
+            finish_run(coll, status, len(episodes(root=cfg.root)))
+            write_collection(cfg.root, coll)
+    progress.close()
+    elapsed = time.perf_counter() - t0
+    new_frames = sum(r["length"] for r in rows[done:])
+    summary_table(rows, cfg.root, elapsed, new_frames)
+    return 0
+
+
+def _collect_sequential(cfg, feats, create, rows, collection, progress):  # noqa: ANN001, ANN202
+    from envs.demonstrator import ScriptedDemonstrator
+    from gpayn_data.metadata import start_run, write_collection
+    from gpayn_data.recorder import make_env, record_episode
+    from gpayn_data.writer import EpisodeWriter, GracefulStop
+
+    writer = EpisodeWriter(cfg.repo_id, cfg.root, feats, create=create, checkpoint_every=cfg.checkpoint_every,
+                           rows=rows)
+    write_collection(cfg.root, start_run(collection, cfg.dataset_config(), writer.num_episodes))
+    envs: dict = {}
+    demo = ScriptedDemonstrator()
+    try:
+        with GracefulStop() as stop:
+            for k in range(writer.num_episodes, cfg.episodes):
+                obj = cfg.object_of(k)
+                if obj not in envs:
+                    envs[obj] = make_env(obj, cfg.generator, images=cfg.images, clip=cfg.clip)
+                record = record_episode(envs[obj], demo, cfg.seed_of(k))
+                writer.add(record, stop)
+                progress.update(record.row)
+    finally:
+        writer.close()
+        for env in envs.values():
+            env.close()
+    return writer.rows
+
+
+def _shards_dir(cfg: CollectConfig) -> Path:
+    assert cfg.root is not None
+    return cfg.root.parent / f".{cfg.root.name}.shards"
+
+
+def _collect_parallel(cfg, feats, create, rows, collection, progress):  # noqa: ANN001, ANN202
+    from gpayn_data.parallel import collect_in_shards
+
+    return collect_in_shards(cfg, feats, create, rows, collection, progress, _shards_dir(cfg))
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        cfg = parse_args(argv)
+        return run(cfg)
+    except GpaynError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except (FileExistsError, FileNotFoundError, PermissionError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,195 @@
+"""Write demonstration episodes into a LeRobot v3.0 dataset, durably.
+
+LeRobot writes parquet footers only at ``finalize()``, and a finalized ``LeRobotDataset`` object cannot take more
+episodes (it would reopen and overwrite its last files). So the writer works in *segments*: it finalizes every
+``checkpoint_every`` episodes and reopens the dataset (LeRobot's resume path, which starts new files). SIGINT and
+SIGTERM are deferred while an episode is being written and then stop the collection cleanly: the episode in flight
+(still in memory) is dropped and everything finished is finalized. After a hard kill (SIGKILL, power loss) at most
+the last unfinalized segment is lost: ``repair_dataset`` removes its footer-less files and restores the metadata.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import signal
+from pathlib import Path
+
+import pandas as pd
+import pyarrow.parquet as pq
+
+from envs import constants as C
+from gpayn_data.metadata import DatasetError, write_episode_table
+from gpayn_data.recorder import EpisodeRecord
+
+log = logging.getLogger(__name__)
+
+FPS = round(1.0 / (C.TIMESTEP * C.N_SUBSTEPS))
+ROBOT_TYPE = "icub_v2_5_right_hand_sim"
+
+
+class Interrupted(KeyboardInterrupt):
+    """Collection stopped by SIGINT/SIGTERM; finished episodes are safe."""
+
+
+class GracefulStop:
+    """Turns SIGINT/SIGTERM into ``Interrupted``, but never in the middle of a dataset write."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._writing = False
+        self._old: dict[int, object] = {}
+
+    def __enter__(self) -> GracefulStop:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)  # type: ignore[arg-type]
+
+    def _handle(self, signum: int, frame: object) -> None:
+        self.requested = True
+        if not self._writing:
+            raise Interrupted(f"signal {signum}")
+
+    def writing(self, active: bool) -> None:
+        self._writing = active
+        if not active and self.requested:
+            raise Interrupted("stop requested")
+
+
+def open_dataset(repo_id: str, root: Path):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    return LeRobotDataset(repo_id, root=root, video_backend="pyav")
+
+
+class EpisodeWriter:
+    """Appends ``EpisodeRecord``s to one dataset; ``rows`` mirrors the per-episode table."""
+
+    def __init__(self, repo_id: str, root: Path, features: dict, *, create: bool, checkpoint_every: int = 20,
+                 rows: list[dict] | None = None) -> None:
+        from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+        self.repo_id, self.root, self.checkpoint_every = repo_id, Path(root), max(1, checkpoint_every)
+        self.rows = list(rows or [])
+        self._pending = 0
+        if create:
+            self.ds = LeRobotDataset.create(repo_id, fps=FPS, features=features, root=self.root,
+                                            robot_type=ROBOT_TYPE, use_videos=any(
+                                                f["dtype"] == "video" for f in features.values()),
+                                            video_backend="pyav")
+        else:
+            self.ds = open_dataset(repo_id, self.root)
+            self._check_features(features)
+        if len(self.rows) != self.ds.meta.total_episodes:
+            raise DatasetError(f"episode table has {len(self.rows)} rows but the dataset has "
+                               f"{self.ds.meta.total_episodes} episodes")
+
+    def _check_features(self, features: dict) -> None:
+        have = {k: (v["dtype"], tuple(v["shape"])) for k, v in self.ds.meta.features.items() if k in features}
+        want = {k: (v["dtype"], tuple(v["shape"])) for k, v in features.items()}
+        if have != want:
+            missing = sorted(set(want) - set(have))
+            extra = sorted(set(self.ds.meta.features) - set(want) - {"timestamp", "frame_index", "episode_index",
+                                                                      "index", "task_index"})
+            raise DatasetError(f"dataset at {self.root} has other features (missing {missing}, extra {extra}); "
+                               "use the same --images/--clip options as when it was created")
+
+    @property
+    def num_episodes(self) -> int:
+        return len(self.rows)
+
+    def add(self, record: EpisodeRecord, stop: GracefulStop | None = None) -> None:
+        if self.ds is None:
+            self.ds = open_dataset(self.repo_id, self.root)
+        if stop:
+            stop.writing(True)
+        try:
+            for frame in record.frames:
+                self.ds.add_frame(frame)
+            self.ds.save_episode()
+            self.rows.append({"episode_index": len(self.rows), **record.row})
+            self._pending += 1
+            if self._pending >= self.checkpoint_every:
+                self.checkpoint()
+        finally:
+            if stop:
+                stop.writing(False)
+
+    def checkpoint(self) -> None:
+        """Finalize what is written (durable on disk) and let the next ``add`` reopen the dataset."""
+        if self.ds is not None:
+            self.ds.finalize()
+            self.ds = None
+        write_episode_table(self.root, self.rows)
+        self._pending = 0
+
+    def close(self) -> None:
+        if self.ds is not None and self.ds.episode_buffer is not None and self.ds.episode_buffer.get("size", 0):
+            self.ds.clear_episode_buffer()
+        self.checkpoint()
+
+
+def _parquet_ok(path: Path) -> bool:
+    try:
+        pq.ParquetFile(path)
+        return True
+    except Exception:  # noqa: BLE001 - any read failure means a broken file
+        return False
+
+
+def repair_dataset(root: Path) -> int:
+    """Drop the unfinalized tail of a dataset left by a hard kill; returns the number of episodes kept.
+
+    Footer-less parquet files (data and episode metadata) are deleted, together with data and video files that no
+    remaining episode references; ``info.json`` counters and ``stats.json`` are recomputed from what is left.
+    """
+    from lerobot.datasets.compute_stats import aggregate_stats
+    from lerobot.datasets.utils import write_stats
+
+    root = Path(root)
+    broken = [p for p in sorted(root.glob("**/*.parquet")) if p.parent.name != "meta" and not _parquet_ok(p)]
+    if not broken:
+        return -1
+    for p in broken:
+        log.warning("removing unfinalized file %s", p)
+        p.unlink()
+    meta_files = sorted((root / "meta/episodes").glob("chunk-*/file-*.parquet"))
+    eps = pd.concat([pd.read_parquet(p) for p in meta_files]) if meta_files else pd.DataFrame()
+    eps = eps.sort_values("episode_index").reset_index(drop=True) if len(eps) else eps
+    keep = set()
+    if len(eps):
+        keep = {("data", int(c), int(f)) for c, f in zip(eps["data/chunk_index"], eps["data/file_index"], strict=True)}
+    for p in sorted((root / "data").glob("chunk-*/file-*.parquet")):
+        c, f = int(p.parent.name.split("-")[1]), int(p.stem.split("-")[1])
+        if ("data", c, f) not in keep:
+            log.warning("removing data file without episode metadata %s", p)
+            p.unlink()
+    video_cols = [c for c in eps.columns if c.startswith("videos/") and c.endswith("/chunk_index")]
+    for col in video_cols:
+        key = col.removeprefix("videos/").removesuffix("/chunk_index")
+        used = {(int(c), int(f)) for c, f in zip(eps[col], eps[f"videos/{key}/file_index"], strict=True)}
+        for p in sorted((root / "videos" / key).glob("chunk-*/file-*.mp4")):
+            if (int(p.parent.name.split("-")[1]), int(p.stem.split("-")[1])) not in used:
+                p.unlink()
+    info_path = root / "meta/info.json"
+    info = json.loads(info_path.read_text())
+    n = len(eps)
+    info["total_episodes"] = n
+    info["total_frames"] = int(eps["length"].sum()) if n else 0
+    info["splits"] = {"train": f"0:{n}"}
+    info_path.write_text(json.dumps(info, indent=4))
+    if n:
+        per_episode = []
+        for _, row in eps.iterrows():
+            stats: dict = {}
+            for col in eps.columns:
+                if col.startswith("stats/"):
+                    _, feat, stat = col.split("/", 2)
+                    stats.setdefault(feat, {})[stat] = row[col]
+            per_episode.append(stats)
+        write_stats(aggregate_stats(per_episode), root)
+    return n
