@@ -9,11 +9,13 @@ from envs.grasping.base import (
     make_generator,
     register_generator,
 )
+from envs.grasping.pointcloud_vgn import VgnGenerator
 from envs.grasping.superquadric import SuperquadricGenerator
 from envs.grasping.true_pose import TruePoseGenerator
 
 register_generator(TruePoseGenerator.name, TruePoseGenerator)
 register_generator(SuperquadricGenerator.name, SuperquadricGenerator)
+register_generator(VgnGenerator.name, VgnGenerator)
 
 __all__ = [
     "GraspGenerator",
@@ -22,6 +24,7 @@ __all__ = [
     "NoGraspFound",
     "SuperquadricGenerator",
     "TruePoseGenerator",
+    "VgnGenerator",
     "available_generators",
     "make_generator",
     "register_generator",

@@ -1,10 +1,14 @@
 """``superquadric``: fit one superquadric to the object's depth cloud and place the hand on it.
 
 The reference planner (spec 4.2) calls robotology's superquadric-lib (Ipopt) for both the fit and the hand pose.
-Here the fit is SciPy ``least_squares`` on the radial distance of the points to the superquadric surface, started
-from oriented boxes (a gravity-aligned footprint box and a PCA box), with the table plane as a soft constraint: the
-camera sees one side of the object only, but the object rests on the table, so the superquadric's lowest point is
-pulled onto the table top instead of being left free.
+Here the fit is SciPy ``least_squares`` on the radial distance of the points to the surface, with terms for what a
+single view leaves open: the camera sees one side of the object, so
+
+- a resting object (cloud reaching the table) is fitted upright, turning about the vertical only, spanning from the
+  table top to the top of the cloud, started from the cloud's footprint rectangle;
+- each semi-axis may not reach past the cloud's own extent along that axis (otherwise the unseen side is free to
+  grow), and points outside the surface weigh more than points inside (the fit encloses the cloud);
+- a soft-L1 loss keeps caps and handles from dragging the fit.
 
 The hand poses are not optimised as in superquadric-lib. They are a handful of analytic candidates on the fitted
 shape using the hand geometry ``true_pose`` verified with the scripted demonstrator: top-down pinches (palm down,
@@ -134,7 +138,7 @@ def _voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:
     return sums / counts[:, None]
 
 
-def _min_area_rectangle(xy: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+def footprint_rectangle(xy: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
     """Centre (2), angle [rad] of the first side and half-sizes (2) of the smallest rectangle around 2D points."""
     try:
         hull = xy[ConvexHull(xy).vertices]
@@ -156,7 +160,7 @@ def _min_area_rectangle(xy: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
 
 def _upright_box(points: np.ndarray, table_z: float | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Gravity-aligned box: footprint rectangle of the xy projection, from the table (if resting) to the top."""
-    center_xy, angle, half_xy = _min_area_rectangle(points[:, :2])
+    center_xy, angle, half_xy = footprint_rectangle(points[:, :2])
     zlo, zhi = points[:, 2].min(), points[:, 2].max()
     if table_z is not None and zlo < table_z + RESTING_TOLERANCE:
         zlo = table_z
@@ -201,10 +205,9 @@ class FitSettings:
     table_weight: float = 0.5
 
 
-def _upright_variants(init: tuple[np.ndarray, np.ndarray, np.ndarray]) -> list[tuple[np.ndarray, np.ndarray,
-                                                                                   np.ndarray]]:
-    """The upright box with each of its axes as the superquadric's local z (the e1 profile axis): a standing
-    cylinder wants z vertical, a lying one z along the footprint."""
+def _axis_variants(init: tuple[np.ndarray, np.ndarray, np.ndarray]) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """The box with each of its axes as the superquadric's local z (the e1 profile axis): e.g. a standing cylinder
+    wants z vertical, a lying one z along its footprint; the fit does not swap axes by itself."""
     center, rot, axes = init
     return [(center, rot[:, perm], axes[perm]) for perm in ([0, 1, 2], [1, 2, 0], [2, 0, 1])]
 
@@ -264,8 +267,8 @@ def fit_superquadric(points: np.ndarray, *, table_z: float | None = C.TABLE_TOP_
     ``table_z`` is the supporting plane's height (None: free-floating cloud). If the cloud reaches within
     ``RESTING_TOLERANCE`` of it, the superquadric spans from the table to the top of the cloud; otherwise it is only
     kept above the table. A resting object is fitted upright (turning about the vertical only) from its footprint
-    box, with each box axis tried as the profile axis; a free cloud from the footprint box and its PCA box. The run
-    with the lowest cost is kept.
+    box; a free cloud from the footprint box and its PCA box. Each box axis is tried as the profile axis and the
+    run with the lowest cost is kept.
     """
     cfg = settings or FitSettings()
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
@@ -281,7 +284,7 @@ def fit_superquadric(points: np.ndarray, *, table_z: float | None = C.TABLE_TOP_
     resting = table_z is not None and points[:, 2].min() < table_z + RESTING_TOLERANCE
     best: tuple[Superquadric, float] | None = None
     upright = _upright_box(pts, table_z)
-    inits = _upright_variants(upright) if resting else [upright, _pca_box(pts)]
+    inits = _axis_variants(upright) if resting else _axis_variants(upright) + _axis_variants(_pca_box(pts))
     for init in inits:
         fit = _fit_from(pts, init, table_z, resting, cfg)
         if best is None or fit[1] < best[1]:
@@ -313,7 +316,7 @@ _UP = np.array([0.0, 0.0, 1.0])
 @dataclass(frozen=True)
 class GraspCandidate:
     kind: str
-    """"top" (palm down) or "side" (palm facing a side face)."""
+    """Either "top" (palm down) or "side" (palm facing a side face)."""
     position: np.ndarray
     rotation: np.ndarray
     width: float
@@ -327,12 +330,13 @@ def _horizontal(v: np.ndarray) -> np.ndarray | None:
     return h / n if n > 1e-6 else None
 
 
-def _back_shift(half_width: float) -> float:
+def thumb_back_shift(half_width: float) -> float:
     """Shift of the eef towards the wrist so the thumb clears the near face and the fingers reach the far one."""
     return max(0.0, half_width + THUMB_CLEARANCE - THUMB_BEHIND_EEF)
 
 
-def _width_score(width: float) -> float:
+def width_score(width: float) -> float:
+    """1 for a zero-width pinch, 0 at the hand's span: narrower grasps are surer (fingertips meet the faces)."""
     return 1.0 - width / MAX_GRASP_WIDTH
 
 
@@ -353,8 +357,8 @@ def grasp_candidates(sq: Superquadric, table_z: float = C.TABLE_TOP_Z) -> list[G
             half = sq.support(d)
             if 2 * half <= MAX_GRASP_WIDTH:
                 rot = np.column_stack([d, np.cross(-_UP, d), -_UP])
-                pos = np.array([sq.center[0], sq.center[1], sq.top_z + PALM_ABOVE_TOP]) - _back_shift(half) * d
-                score = _width_score(2 * half) + (TYPE_PREFERENCE if low else 0.0)
+                pos = np.array([sq.center[0], sq.center[1], sq.top_z + PALM_ABOVE_TOP]) - thumb_back_shift(half) * d
+                score = width_score(2 * half) + (TYPE_PREFERENCE if low else 0.0)
                 out.append(GraspCandidate("top", pos, rot, 2 * half, score))
             # Lateral: palm facing the side face whose outward normal is d, fingers horizontal across it.
             for thumb_up in (True, False):
@@ -364,12 +368,24 @@ def grasp_candidates(sq: Superquadric, table_z: float = C.TABLE_TOP_Z) -> list[G
                     continue
                 z = -d
                 rot = np.column_stack([x, np.cross(z, x), z])
-                pos = sq.center + d * (sq.support(d) + LATERAL_PALM_GAP) - _back_shift(half_x) * x
+                pos = sq.center + d * (sq.support(d) + LATERAL_PALM_GAP) - thumb_back_shift(half_x) * x
                 pos[2] = max(sq.center[2], table_z + LATERAL_MIN_HEIGHT)
-                score = (_width_score(2 * half_x) + (0.0 if low else TYPE_PREFERENCE)
+                score = (width_score(2 * half_x) + (0.0 if low else TYPE_PREFERENCE)
                          + (THUMB_UP_BONUS if thumb_up else 0.0))
                 out.append(GraspCandidate("side", pos, rot, 2 * half_x, score))
     return sorted(out, key=lambda c: -c.score)
+
+
+def scene_cloud(scene: GraspScene, who: str, *, noise_std: float = 0.0, max_points: int | None = None,
+                rng: np.random.Generator | None = None) -> np.ndarray:
+    """The object's world-frame cloud seen by the head camera now (raises ``GpaynError`` if rendering is off)."""
+    if scene.render_depth is None:
+        raise GpaynError(f"the {who!r} grasp generator needs the head camera's depth image (offscreen rendering, "
+                         "e.g. MUJOCO_GL=egl)")
+    depth, mask = scene.render_depth()
+    cam = scene.data.camera(C.CAMERA_NAME)
+    return object_point_cloud(depth, mask, cam.xpos, cam.xmat.reshape(3, 3), noise_std=noise_std,
+                              max_points=max_points, rng=rng)
 
 
 class SuperquadricGenerator:
@@ -387,19 +403,11 @@ class SuperquadricGenerator:
         self.settings = settings or FitSettings()
         self.rng = np.random.default_rng(seed)
 
-    def cloud(self, scene: GraspScene) -> np.ndarray:
-        if scene.render_depth is None:
-            raise GpaynError(f"the {self.name!r} generator needs the head camera's depth (offscreen rendering, "
-                             "e.g. MUJOCO_GL=egl)")
-        depth, mask = scene.render_depth()
-        cam = scene.data.camera(C.CAMERA_NAME)
-        return object_point_cloud(depth, mask, cam.xpos, cam.xmat.reshape(3, 3), noise_std=self.noise_std,
-                                  max_points=self.max_points, rng=self.rng)
-
     def propose(self, scene: GraspScene) -> GraspProposal:
         with Timer() as t:
             try:
-                points = self.cloud(scene)
+                points = scene_cloud(scene, self.name, noise_std=self.noise_std, max_points=self.max_points,
+                                     rng=self.rng)
                 sq = fit_superquadric(points, table_z=self.table_z, settings=self.settings, rng=self.rng)
             except EmptyPointCloud as exc:
                 raise NoGraspFound(f"{self.name}: {exc}") from exc
