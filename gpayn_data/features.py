@@ -20,6 +20,8 @@ REWARD = "next.reward"
 DONE = "next.done"
 TRUNCATED = "next.truncated"
 SUCCESS = "next.success"
+OBJECT_Z = "complementary_info.object_z"
+"""True object height after the step [m] (privileged; for plots and analysis, never a policy input)."""
 
 STATE_NAMES = (
     [f"joints.{a}" for a in C.HAND_ACTUATORS]
@@ -28,7 +30,8 @@ STATE_NAMES = (
     + [f"object_center.{n}" for n in ("x", "y", "z")]
 )
 """Layout of ``observation.state``: 9 hand actuators, end-effector pose, 5 fingertip contacts, object centre."""
-STATE_SLICES = {"joints": slice(0, 9), "cartesian": slice(9, 15), "touch": slice(15, 20), "object_center": slice(20, 23)}
+STATE_SLICES = {"joints": slice(0, 9), "cartesian": slice(9, 15), "touch": slice(15, 20),
+                "object_center": slice(20, 23)}
 ACTION_NAMES = [f"cartesian.d{n}" for n in ("x", "y", "z", "yaw", "pitch", "roll")] + [
     f"joints.d{a}" for a in C.HAND_ACTUATORS]
 
@@ -61,6 +64,7 @@ def dataset_features(*, images: bool, clip: bool) -> dict[str, dict]:
         DONE: {"dtype": "bool", "shape": (1,), "names": None},
         TRUNCATED: {"dtype": "bool", "shape": (1,), "names": None},
         SUCCESS: {"dtype": "bool", "shape": (1,), "names": None},
+        OBJECT_Z: {"dtype": "float32", "shape": (1,), "names": None},
     }
     if images:
         feats[IMAGE] = {"dtype": "video", "shape": (C.CAMERA_HEIGHT, C.CAMERA_WIDTH, 3),

@@ -69,6 +69,7 @@ def record_episode(env: ICubGraspEnv, demo: ScriptedDemonstrator, seed: int) -> 
             F.DONE: np.array([bool(term)]),
             F.TRUNCATED: np.array([bool(trunc)]),
             F.SUCCESS: np.array([bool(inf["is_success"])]),
+            F.OBJECT_Z: np.array([inf["object_z"]], dtype=np.float32),
             "task": task,
             **constants,
         }

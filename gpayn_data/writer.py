@@ -10,6 +10,7 @@ the last unfinalized segment is lost: ``repair_dataset`` removes its footer-less
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import signal
@@ -58,6 +59,32 @@ class GracefulStop:
         self._writing = active
         if not active and self.requested:
             raise Interrupted("stop requested")
+
+
+@contextlib.contextmanager
+def _fast_embed_images():
+    """Skip LeRobot's per-row ``embed_images`` pass when an episode has no ``image``-typed feature.
+
+    LeRobot 0.4.4 maps ``embed_table_storage`` over every row of every saved episode (``batched=False``), which
+    costs ~5 ms per frame with our 17 features although there is nothing to embed (videos are not stored in the
+    parquet). The pass is kept unchanged whenever an image feature is present.
+    """
+    from lerobot.datasets import lerobot_dataset as lrd
+
+    import datasets
+
+    original = lrd.embed_images
+
+    def embed_if_needed(dataset: datasets.Dataset) -> datasets.Dataset:
+        if any(isinstance(f, datasets.Image) for f in dataset.features.values()):
+            return original(dataset)
+        return dataset
+
+    lrd.embed_images = embed_if_needed
+    try:
+        yield
+    finally:
+        lrd.embed_images = original
 
 
 def open_dataset(repo_id: str, root: Path):
@@ -110,7 +137,8 @@ class EpisodeWriter:
         try:
             for frame in record.frames:
                 self.ds.add_frame(frame)
-            self.ds.save_episode()
+            with _fast_embed_images():
+                self.ds.save_episode()
             self.rows.append({"episode_index": len(self.rows), **record.row})
             self._pending += 1
             if self._pending >= self.checkpoint_every:

@@ -1,0 +1,133 @@
+"""Parallel collection: N env processes, each writing a contiguous block of episodes into its own shard dataset,
+merged in order into the target dataset with LeRobot's ``aggregate_datasets``.
+
+The shard plan (blocks of global episode indices) is saved in the shards folder, so an interrupted parallel run is
+resumed shard by shard and merged only when every shard is complete.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import multiprocessing as mp
+import queue
+import shutil
+from pathlib import Path
+
+from envs.errors import GpaynError
+
+log = logging.getLogger(__name__)
+
+PLAN_FILE = "plan.json"
+
+
+def _worker(cfg_dict: dict, shard_root: str, start: int, end: int, feats: dict, q: mp.Queue) -> None:
+    from envs.demonstrator import ScriptedDemonstrator
+    from gpayn_data.collect import CollectConfig
+    from gpayn_data.metadata import episodes
+    from gpayn_data.recorder import make_env, record_episode
+    from gpayn_data.writer import EpisodeWriter, GracefulStop, Interrupted
+
+    cfg = CollectConfig(**cfg_dict)
+    root = Path(shard_root)
+    exists = (root / "meta/info.json").is_file()
+    rows = episodes(root=root).to_dict("records") if exists else []
+    writer = EpisodeWriter(f"local/{root.name}", root, feats, create=not exists,
+                           checkpoint_every=cfg.checkpoint_every, rows=rows)
+    envs: dict = {}
+    demo = ScriptedDemonstrator()
+    try:
+        with GracefulStop() as stop:
+            for k in range(start + writer.num_episodes, end):
+                obj = cfg.object_of(k)
+                if obj not in envs:
+                    envs[obj] = make_env(obj, cfg.generator, images=cfg.images, clip=cfg.clip)
+                record = record_episode(envs[obj], demo, cfg.seed_of(k))
+                writer.add(record, stop)
+                q.put(record.row)
+    except Interrupted:
+        pass
+    finally:
+        writer.close()
+
+
+def _plan(done: int, target: int, workers: int) -> list[tuple[int, int]]:
+    n = target - done
+    sizes = [n // workers + (1 if i < n % workers else 0) for i in range(workers)]
+    blocks, start = [], done
+    for s in sizes:
+        if s:
+            blocks.append((start, start + s))
+            start += s
+    return blocks
+
+
+def collect_in_shards(cfg, feats: dict, create: bool, rows: list[dict], collection, progress,  # noqa: ANN001
+                      shards: Path) -> list[dict]:
+    from gpayn_data.metadata import episodes, start_run, write_collection
+
+    plan_path = shards / PLAN_FILE
+    if plan_path.is_file():
+        plan = json.loads(plan_path.read_text())
+        if plan["base_episodes"] != len(rows) or plan["config"] != cfg.dataset_config():
+            raise GpaynError(f"unfinished parallel run in {shards} does not match this dataset/config; "
+                             "remove that folder to start over")
+        blocks = [tuple(b) for b in plan["blocks"]]
+    else:
+        blocks = _plan(len(rows), cfg.episodes, cfg.workers)
+        shards.mkdir(parents=True, exist_ok=True)
+        plan_path.write_text(json.dumps({"base_episodes": len(rows), "blocks": blocks,
+                                         "config": cfg.dataset_config()}))
+    shard_roots = [shards / f"shard-{i:03d}" for i in range(len(blocks))]
+    cfg_dict = {k: getattr(cfg, k) for k in ("repo_id", "root", "objects", "generator", "episodes", "seed",
+                                             "workers", "images", "clip", "resume", "checkpoint_every")}
+    ctx = mp.get_context("spawn")
+    q: mp.Queue = ctx.Queue()
+    procs = [ctx.Process(target=_worker, args=(cfg_dict, str(r), s, e, feats, q), daemon=False)
+             for r, (s, e) in zip(shard_roots, blocks, strict=True)]
+    for p in procs:
+        p.start()
+    try:
+        while any(p.is_alive() for p in procs) or not q.empty():
+            with contextlib.suppress(queue.Empty):
+                progress.update(q.get(timeout=0.5))
+    except KeyboardInterrupt:
+        for p in procs:
+            p.join(timeout=60)
+        raise
+    for p in procs:
+        p.join()
+    counts = [len(episodes(root=r)) if (r / "meta/info.json").is_file() else 0 for r in shard_roots]
+    if any(p.exitcode != 0 for p in procs) or counts != [e - s for s, e in blocks]:
+        raise KeyboardInterrupt("a worker stopped early")  # shards stay; --resume finishes them
+    return _merge(cfg, create, rows, collection, shard_roots, shards, start_run, write_collection, episodes)
+
+
+def _merge(cfg, create, rows, collection, shard_roots, shards, start_run, write_collection,  # noqa: ANN001, ANN202
+           episodes):
+    from lerobot.datasets.aggregate import aggregate_datasets
+
+    from gpayn_data.metadata import write_episode_table
+
+    root: Path = cfg.root
+    sources = ([] if create else [root]) + shard_roots
+    tmp = root.parent / f".{root.name}.merging"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    aggregate_datasets(repo_ids=[cfg.repo_id] * len(sources), aggr_repo_id=cfg.repo_id, roots=sources,
+                       aggr_root=tmp)
+    merged = list(rows)
+    for r in shard_roots:
+        for row in episodes(root=r).to_dict("records"):
+            merged.append({**row, "episode_index": len(merged)})
+    write_episode_table(tmp, merged)
+    write_collection(tmp, start_run(collection, cfg.dataset_config(), len(rows)))
+    old = root.parent / f".{root.name}.old"
+    if root.exists():
+        root.replace(old)
+    tmp.replace(root)
+    if old.exists():
+        shutil.rmtree(old)
+    shutil.rmtree(shards)
+    return merged
