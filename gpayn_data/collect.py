@@ -203,6 +203,9 @@ def _collect_parallel(cfg, feats, create, rows, collection, progress):  # noqa: 
 
 
 def main(argv: list[str] | None = None) -> int:
+    import datasets
+
+    datasets.disable_progress_bars()  # per-episode "Map" bars would drown the collection progress bar
     try:
         cfg = parse_args(argv)
         return run(cfg)

@@ -14,6 +14,7 @@ import contextlib
 import json
 import logging
 import signal
+import warnings
 from pathlib import Path
 
 import pandas as pd
@@ -82,7 +83,10 @@ def _fast_embed_images():
 
     lrd.embed_images = embed_if_needed
     try:
-        yield
+        with warnings.catch_warnings():
+            # LeRobot's stats histogram of bool features warns on every episode; the conversion is intended.
+            warnings.filterwarnings("ignore", message="Converting input from bool", category=RuntimeWarning)
+            yield
     finally:
         lrd.embed_images = original
 
