@@ -1,0 +1,113 @@
+"""Warm-start transitions straight from a gpayn LeRobot dataset's parquet files, column-wise.
+
+LeRobot's ``ReplayBuffer.from_lerobot_dataset`` builds transitions one ``dataset[i]`` at a time in Python (and
+loses the truncated flag); here the needed columns are read with pyarrow in one pass, stacked with numpy and copied
+once into the preallocated tensors of our ``ReplayBuffer`` on the training device (``benchmarks/buffer_load.py``
+compares both). The dataset's features and action scaling are checked against the env contract first.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import torch
+
+from envs import constants as C
+from gpayn_data import features as F
+from gpayn_data.metadata import default_root
+from gpayn_policies.buffer import Batch, ReplayBuffer
+from gpayn_policies.errors import ReplayBufferError
+from gpayn_policies.observation import ObsMode, flare_from_embeddings, obs_dim
+
+log = logging.getLogger(__name__)
+
+
+def check_dataset(root: Path, mode: ObsMode) -> dict:
+    """Raise ``ReplayBufferError`` listing every mismatch between the dataset and what training expects."""
+    info_path = Path(root) / "meta/info.json"
+    if not info_path.is_file():
+        raise ReplayBufferError(f"no LeRobot dataset at {root} (meta/info.json missing)")
+    info = json.loads(info_path.read_text())
+    feats = info["features"]
+    problems = []
+    if info.get("codebase_version", "").split(".")[0] != "v3":
+        problems.append(f"LeRobot format {info.get('codebase_version')} (need v3.x)")
+    if info.get("fps") != round(1 / (C.TIMESTEP * C.N_SUBSTEPS)):
+        problems.append(f"fps {info.get('fps')} (the env runs at 40 Hz)")
+    for key in (F.STATE, F.NEXT_STATE, F.ACTION, F.REWARD, F.DONE, F.TRUNCATED):
+        if key not in feats:
+            problems.append(f"missing feature {key!r}")
+    if F.STATE in feats and feats[F.STATE].get("names") != list(F.STATE_NAMES):
+        problems.append(f"{F.STATE} layout {feats[F.STATE].get('names')} differs from the env's {F.STATE_NAMES}")
+    if F.ACTION in feats and list(feats[F.ACTION]["shape"]) != [C.ACTION_DIM]:
+        problems.append(f"action shape {feats[F.ACTION]['shape']} (env: [{C.ACTION_DIM}])")
+    if F.ACTION in feats and feats[F.ACTION].get("names") != list(F.ACTION_NAMES):
+        problems.append("action names differ from the env's action layout")
+    if mode == "vision" and F.CLIP not in feats:
+        problems.append(f"vision training needs {F.CLIP!r} (collect with --clip)")
+    stats_path = Path(root) / "meta/stats.json"
+    if stats_path.is_file() and F.ACTION in feats:
+        stats = json.loads(stats_path.read_text()).get(F.ACTION, {})
+        lo, hi = np.min(stats.get("min", [0])), np.max(stats.get("max", [0]))
+        if lo < -1.0 - 1e-6 or hi > 1.0 + 1e-6:
+            problems.append(f"actions span [{lo:.3f}, {hi:.3f}], not the policy box [-1, 1] (unscaled actions?)")
+    if problems:
+        raise ReplayBufferError(f"dataset {root} does not match the env: " + "; ".join(problems))
+    return info
+
+
+def _column(table: pa.Table, key: str, dtype: type | np.dtype) -> np.ndarray:
+    """One parquet column as a numpy array: (N,) for scalars, (N, D) for fixed-length vectors."""
+    col = table.column(key).combine_chunks()
+    if pa.types.is_list(col.type) or pa.types.is_fixed_size_list(col.type):
+        return col.flatten().to_numpy(zero_copy_only=False).reshape(len(col), -1).astype(dtype, copy=False)
+    return col.to_numpy(zero_copy_only=False).astype(dtype, copy=False)
+
+
+def load_transitions(root: str | Path | None = None, *, repo_id: str | None = None, mode: ObsMode = "state",
+                     device: str | torch.device = "cpu") -> Batch:
+    """All transitions of a dataset as one ``Batch`` on ``device`` (is_demo = True)."""
+    root = Path(root) if root is not None else default_root(repo_id or "")
+    check_dataset(root, mode)
+    files = sorted((root / "data").glob("chunk-*/file-*.parquet"))
+    cols = [F.STATE, F.NEXT_STATE, F.ACTION, F.REWARD, F.DONE, F.TRUNCATED, "episode_index", "index"]
+    if mode == "vision":
+        cols.append(F.CLIP)
+    table = pq.read_table(files, columns=cols)
+    order = np.argsort(_column(table, "index", np.int64), kind="stable")
+    state = _column(table, F.STATE, np.float32)[order]
+    next_state = _column(table, F.NEXT_STATE, np.float32)[order]
+    action = _column(table, F.ACTION, np.float32)[order]
+    reward = _column(table, F.REWARD, np.float32).reshape(-1)[order]
+    done = _column(table, F.DONE, bool).reshape(-1)[order]
+    truncated = _column(table, F.TRUNCATED, bool).reshape(-1)[order]
+    episode = _column(table, "episode_index", np.int64)[order]
+    if mode == "vision":
+        clip = _column(table, F.CLIP, np.float32)[order]
+        start = np.r_[True, episode[1:] != episode[:-1]]
+        flare = flare_from_embeddings(clip, start)
+        # The next frame's Flare is the next observation's; at an episode's last frame it is its own (documented).
+        last = np.r_[episode[1:] != episode[:-1], True]
+        nxt = np.where(last, np.arange(len(flare)), np.arange(len(flare)) + 1)
+        obs = np.concatenate([state, flare], axis=1)
+        next_obs = np.concatenate([next_state, flare[nxt]], axis=1)
+    else:
+        obs, next_obs = state, next_state
+    dev = torch.device(device)
+    t = lambda a: torch.from_numpy(np.ascontiguousarray(a)).to(dev)  # noqa: E731
+    n = len(obs)
+    if obs.shape[1] != obs_dim(mode):
+        raise ReplayBufferError(f"built {obs.shape[1]}-d observations, the policy expects {obs_dim(mode)}")
+    return Batch(t(obs), t(action), t(reward), t(next_obs), t(done), t(truncated), torch.ones(n, dtype=torch.bool,
+                                                                                               device=dev))
+
+
+def fill_buffer(buffer: ReplayBuffer, demos: Batch) -> None:
+    """Copy demo transitions into a buffer in one column-wise write."""
+    buffer.add_batch(demos.obs, demos.action, demos.reward, demos.next_obs, demos.terminated, demos.truncated,
+                     is_demo=True)
