@@ -1,0 +1,164 @@
+"""Gradient updates per second: gpayn ``SACAgent.update`` vs Stable-Baselines3 ``SAC.train`` with the same networks.
+
+Both sides sample a batch from a replay buffer of random transitions and run one full SAC gradient step (alpha,
+twin critic, actor, Polyak) per update, with the paper's sizes by default: obs 2583 (G-PAYN vision observation),
+action 15, 2 x 1024 ReLU MLPs, batch 256, fp32. Timing blocks of the two alternate and the median block rate is
+reported (and the median of per-round ratios), which keeps slow phases of a shared machine from favouring one side.
+
+    .venv/bin/python benchmarks/sac_update.py                 # CPU (+ CUDA when available)
+    .venv/bin/python benchmarks/sac_update.py --obs-dim 560 --threads 1 --devices cpu
+
+Also timed (``--no-pre-update-variant`` skips it): ours with ``actor_uses_updated_critic=False``, which shares the
+critic's observation projection between critic and actor losses. The last line is ``ratio X.XX``: ours with the
+default (reference) update order / SB3, on the first device.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import gymnasium as gym
+import numpy as np
+import torch
+from stable_baselines3 import SAC
+from stable_baselines3.common.logger import configure
+
+from gpayn_policies.agent import SACAgent
+from gpayn_policies.buffer import ReplayBuffer
+from gpayn_policies.config import SACConfig
+
+
+class _SpacesOnly(gym.Env):
+    """Just the spaces SB3 needs to build its SAC; never stepped."""
+
+    def __init__(self, obs_dim: int, action_dim: int) -> None:
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (action_dim,), np.float32)
+
+
+def _random_rows(n: int, obs_dim: int, action_dim: int, seed: int) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return {
+        "obs": rng.standard_normal((n, obs_dim), dtype=np.float32),
+        "next_obs": rng.standard_normal((n, obs_dim), dtype=np.float32),
+        "action": rng.uniform(-1, 1, (n, action_dim)).astype(np.float32),
+        "reward": rng.standard_normal(n, dtype=np.float32),
+        "terminated": rng.random(n) < 0.01,
+        "truncated": rng.random(n) < 0.01,
+    }
+
+
+def build_ours(args: argparse.Namespace, device: str, rows: dict[str, np.ndarray], actor_uses_updated_critic: bool):
+    cfg = SACConfig(hidden_sizes=tuple(args.hidden), batch_size=args.batch, buffer_size=args.buffer_rows,
+                    target_entropy=-float(args.action_dim), actor_uses_updated_critic=actor_uses_updated_critic)
+    agent = SACAgent(args.obs_dim, args.action_dim, cfg, device=device, seed=0)
+    buffer = ReplayBuffer(args.buffer_rows, args.obs_dim, args.action_dim, device=device)
+    buffer.add_batch(rows["obs"], rows["action"], rows["reward"], rows["next_obs"], rows["terminated"],
+                     rows["truncated"])
+    generator = torch.Generator(device).manual_seed(0)
+
+    def run(n: int) -> None:
+        for _ in range(n):
+            agent.update(buffer.sample(args.batch, generator))
+
+    return run
+
+
+def build_sb3(args: argparse.Namespace, device: str, rows: dict[str, np.ndarray]):
+    model = SAC(
+        "MlpPolicy", _SpacesOnly(args.obs_dim, args.action_dim), learning_rate=3e-4, buffer_size=args.buffer_rows,
+        learning_starts=0, batch_size=args.batch, tau=0.005, gamma=0.99, train_freq=1, gradient_steps=1,
+        target_entropy=-float(args.action_dim), policy_kwargs={"net_arch": list(args.hidden)}, device=device, seed=0,
+    )
+    model.set_logger(configure(folder=None, format_strings=[]))
+    buf = model.replay_buffer
+    buf.observations[:, 0] = rows["obs"]
+    buf.next_observations[:, 0] = rows["next_obs"]
+    buf.actions[:, 0] = rows["action"]
+    buf.rewards[:, 0] = rows["reward"]
+    buf.dones[:, 0] = rows["terminated"] | rows["truncated"]
+    buf.timeouts[:, 0] = rows["truncated"] & ~rows["terminated"]
+    buf.full, buf.pos = True, 0
+
+    def run(n: int) -> None:
+        model.train(gradient_steps=n, batch_size=args.batch)
+
+    return run
+
+
+def _sync(device: str) -> None:
+    if device.startswith("cuda"):
+        torch.cuda.synchronize()
+
+
+LABELS = {
+    "ours": "ours (SB3 update order, default)",
+    "ours_pre": "ours (actor_uses_updated_critic=False)",
+    "sb3": "SB3 SAC.train",
+}
+
+
+def measure(args: argparse.Namespace, device: str) -> dict[str, float]:
+    """Per runner: median updates/s over ``args.repeats`` rounds; each round times every runner once, in turn.
+
+    Returns the median per-round ratio to SB3 for each of ours (wall clock). Process CPU time is reported too: on a
+    shared machine it tracks what a dedicated one would show better than wall time does.
+    """
+    rows = _random_rows(args.buffer_rows, args.obs_dim, args.action_dim, seed=0)
+    runners = {"ours": build_ours(args, device, rows, True), "sb3": build_sb3(args, device, rows)}
+    if args.pre_update_variant:
+        runners["ours_pre"] = build_ours(args, device, rows, False)
+    wall: dict[str, list[float]] = {name: [] for name in runners}
+    cpu: dict[str, list[float]] = {name: [] for name in runners}
+    for run in runners.values():  # warm-up: allocator, kernels, Adam state
+        run(args.warmup)
+    _sync(device)
+    for _ in range(args.repeats):
+        for name, run in runners.items():
+            start, start_cpu = time.perf_counter(), time.process_time()
+            run(args.updates)
+            _sync(device)
+            wall[name].append(args.updates / (time.perf_counter() - start))
+            cpu[name].append(args.updates / (time.process_time() - start_cpu))
+    ratios = {}
+    for name in runners:
+        blocks = ", ".join(f"{x:.2f}" for x in wall[name])
+        print(f"[{device}] {LABELS[name]:40s} {statistics.median(wall[name]):8.2f} updates/s wall, "
+              f"{statistics.median(cpu[name]):8.2f} per CPU-second  (wall blocks: {blocks})")
+    for name in (n for n in runners if n != "sb3"):
+        ratios[name] = statistics.median(a / b for a, b in zip(wall[name], wall["sb3"], strict=True))
+        cpu_ratio = statistics.median(a / b for a, b in zip(cpu[name], cpu["sb3"], strict=True))
+        print(f"[{device}] {LABELS[name]} / SB3 = {ratios[name]:.2f} wall, {cpu_ratio:.2f} CPU time "
+              "(median of per-round ratios)")
+    return ratios
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--obs-dim", type=int, default=2583, help="observation size (2583 = paper's vision obs)")
+    parser.add_argument("--action-dim", type=int, default=15)
+    parser.add_argument("--hidden", type=int, nargs="+", default=[1024, 1024])
+    parser.add_argument("--batch", type=int, default=256)
+    parser.add_argument("--buffer-rows", type=int, default=20_000, help="random transitions in both buffers")
+    parser.add_argument("--updates", type=int, default=4, help="updates per timing block")
+    parser.add_argument("--warmup", type=int, default=2)
+    parser.add_argument("--repeats", type=int, default=8, help="rounds; each times every runner once")
+    parser.add_argument("--threads", type=int, default=torch.get_num_threads(), help="torch.set_num_threads for both")
+    parser.add_argument("--devices", nargs="+", default=None, help="default: cpu, plus cuda when available")
+    parser.add_argument("--no-pre-update-variant", dest="pre_update_variant", action="store_false",
+                        help="skip timing the actor_uses_updated_critic=False variant")
+    args = parser.parse_args(argv)
+
+    torch.set_num_threads(args.threads)
+    devices = args.devices or (["cpu", "cuda"] if torch.cuda.is_available() else ["cpu"])
+    print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, obs {args.obs_dim}, action "
+          f"{args.action_dim}, hidden {args.hidden}, batch {args.batch}")
+    results = [measure(args, device) for device in devices]
+    first = results[0]
+    print(f"ratio {first['ours']:.2f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,262 @@
+"""Preallocated torch-tensor replay buffer with terminated/truncated kept apart and a per-row demo tag.
+
+Rows are written first-in-first-out into a circular array. Demonstrations are loaded before any online data, so once
+the buffer is full the online rows overwrite the demos first, oldest first: this is G-PAYN's reference behaviour
+(the 1M-transition demo buffer *is* the agent buffer, and every demo is gone after 1M online steps).
+``keep_demos=True`` is the alternative: demo rows form a protected prefix and online rows recycle the rest only.
+
+Actions are stored in the scaled box [-1, 1]^A (demos too), observations as flat float vectors; ``obs_dtype`` can be
+``torch.float16`` to halve the memory of 1M x 2583-D (CLIP + proprioception) observations; samples are float32.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from gpayn_policies.errors import ReplayBufferError
+
+ArrayLike = Tensor | np.ndarray | float | bool
+
+
+@dataclass(frozen=True, slots=True)
+class Batch:
+    """A set of transitions: float32 ``obs``/``next_obs`` (B, D), ``action`` (B, A), ``reward`` (B,), and bool
+    ``terminated`` (MDP end: no bootstrap), ``truncated`` (time limit: bootstrap) and ``is_demo`` (source tag) (B,)."""
+
+    obs: Tensor
+    action: Tensor
+    reward: Tensor
+    next_obs: Tensor
+    terminated: Tensor
+    truncated: Tensor
+    is_demo: Tensor
+
+    def __len__(self) -> int:
+        return self.obs.shape[0]
+
+    def cat(self, other: Batch) -> Batch:
+        """Rows of ``self`` followed by rows of ``other``."""
+        return Batch(*(torch.cat([getattr(self, f.name), getattr(other, f.name)]) for f in fields(Batch)))
+
+
+class ReplayBuffer:
+    """Circular FIFO store of transitions on ``device``; ``sample`` draws uniformly with replacement."""
+
+    def __init__(
+        self,
+        capacity: int,
+        obs_dim: int,
+        action_dim: int,
+        device: torch.device | str = "cpu",
+        obs_dtype: torch.dtype = torch.float32,
+        keep_demos: bool = False,
+    ) -> None:
+        if capacity <= 0 or obs_dim <= 0 or action_dim <= 0:
+            raise ReplayBufferError(
+                f"capacity, obs_dim and action_dim must be > 0, got {capacity}, {obs_dim}, {action_dim}"
+            )
+        self.capacity = capacity
+        self.obs_dim = obs_dim
+        self.action_dim = action_dim
+        self.device = torch.device(device)
+        self.keep_demos = keep_demos
+        self.obs = torch.zeros(capacity, obs_dim, dtype=obs_dtype, device=self.device)
+        self.next_obs = torch.zeros(capacity, obs_dim, dtype=obs_dtype, device=self.device)
+        self.action = torch.zeros(capacity, action_dim, dtype=torch.float32, device=self.device)
+        self.reward = torch.zeros(capacity, dtype=torch.float32, device=self.device)
+        self.terminated = torch.zeros(capacity, dtype=torch.bool, device=self.device)
+        self.truncated = torch.zeros(capacity, dtype=torch.bool, device=self.device)
+        self.is_demo = torch.zeros(capacity, dtype=torch.bool, device=self.device)
+        self._protected = 0  # rows [0, _protected) are demos that keep_demos never overwrites
+        self._pos = 0  # next row to write
+        self._size = 0  # valid rows are [0, _size): the buffer fills from row 0 before it wraps
+
+    def __len__(self) -> int:
+        return self._size
+
+    @property
+    def pos(self) -> int:
+        """Index of the next row to be written."""
+        return self._pos
+
+    @property
+    def full(self) -> bool:
+        return self._size == self.capacity
+
+    def num_demos(self) -> int:
+        """Number of demo rows still stored (one host sync; for logging)."""
+        return int(self.is_demo[: self._size].sum())
+
+    def add(
+        self,
+        obs: ArrayLike,
+        action: ArrayLike,
+        reward: ArrayLike,
+        next_obs: ArrayLike,
+        terminated: ArrayLike,
+        truncated: ArrayLike,
+        is_demo: bool = False,
+    ) -> None:
+        """Store one transition (obs (D,), action (A,), scalars for the rest)."""
+        self.add_batch(
+            torch.as_tensor(obs).reshape(1, -1),
+            torch.as_tensor(action).reshape(1, -1),
+            torch.as_tensor(reward).reshape(1),
+            torch.as_tensor(next_obs).reshape(1, -1),
+            torch.as_tensor(terminated).reshape(1),
+            torch.as_tensor(truncated).reshape(1),
+            is_demo,
+        )
+
+    def add_batch(
+        self,
+        obs: ArrayLike,
+        action: ArrayLike,
+        reward: ArrayLike,
+        next_obs: ArrayLike,
+        terminated: ArrayLike,
+        truncated: ArrayLike,
+        is_demo: ArrayLike = False,
+    ) -> None:
+        """Store N transitions given column-wise: obs/next_obs (N, D), action (N, A), reward/flags (N,).
+
+        ``is_demo`` is one bool for the whole chunk or an (N,) bool array. With ``keep_demos`` a demo chunk must come
+        before any online data and is appended to the protected prefix.
+        """
+        cols = self._columns(obs, action, reward, next_obs, terminated, truncated, is_demo)
+        n = cols["obs"].shape[0]
+        if n == 0:
+            return
+        if self.keep_demos and bool(cols["is_demo"].all()):
+            self._add_protected(cols, n)
+            return
+        if self.keep_demos and bool(cols["is_demo"].any()):
+            raise ReplayBufferError("with keep_demos, add demo rows and online rows in separate add_batch calls")
+        region = self.capacity - self._protected
+        if region == 0:
+            raise ReplayBufferError(
+                f"no room for online rows: all {self.capacity} rows hold protected demos (keep_demos=True); "
+                "use a larger capacity or fewer demos"
+            )
+        if n > region:  # FIFO: only the newest `region` rows survive; skip the others but keep their positions
+            skip = n - region
+            cols = {k: v[skip:] for k, v in cols.items()}
+            self._pos = self._protected + (self._pos - self._protected + skip) % region
+            n = region
+        first = min(n, self.capacity - self._pos)
+        self._write(cols, slice(0, first), self._pos)
+        if n > first:
+            self._write(cols, slice(first, n), self._protected)
+        self._pos = self._protected + (self._pos - self._protected + n) % region
+        self._size = min(self._size + n, self.capacity)
+
+    def sample(self, batch_size: int, generator: torch.Generator | None = None) -> Batch:
+        """``batch_size`` rows drawn uniformly with replacement; ``generator`` must live on the buffer's device."""
+        if self._size == 0:
+            raise ReplayBufferError("cannot sample from an empty replay buffer")
+        idx = torch.randint(0, self._size, (batch_size,), generator=generator, device=self.device)
+        return self._gather(idx)
+
+    def as_batch(self) -> Batch:
+        """Every stored row, oldest first (a copy), e.g. to seed another buffer with ``add_batch``."""
+        ring = torch.arange(self._protected, self._size, device=self.device)
+        if self.full:
+            ring = ring.roll(-(self._pos - self._protected))
+        idx = torch.cat([torch.arange(self._protected, device=self.device), ring])
+        return self._gather(idx)
+
+    def extend(self, rows: Batch) -> None:
+        """``add_batch`` with the rows of a ``Batch`` (keeps their ``is_demo`` tags)."""
+        if self.keep_demos and bool(rows.is_demo.any()) and not bool(rows.is_demo.all()):
+            demo = rows.is_demo
+            self.add_batch(*(getattr(rows, f.name)[demo] for f in fields(Batch)))
+            self.add_batch(*(getattr(rows, f.name)[~demo] for f in fields(Batch)))
+            return
+        self.add_batch(*(getattr(rows, f.name) for f in fields(Batch)))
+
+    # --- internals ------------------------------------------------------------------------------------------------
+    _COLUMNS = ("obs", "next_obs", "action", "reward", "terminated", "truncated", "is_demo")
+
+    def state_tensors(self) -> dict[str, Tensor]:
+        """The stored rows and write position as plain tensors (for a safetensors checkpoint)."""
+        out = {k: getattr(self, k)[: self._size] for k in self._COLUMNS}
+        out["counters"] = torch.tensor([self._pos, self._size, self._protected, self.capacity], dtype=torch.int64)
+        return out
+
+    def load_state_tensors(self, state: dict[str, Tensor]) -> None:
+        """Inverse of ``state_tensors``; the capacity must match."""
+        pos, size, protected, capacity = (int(x) for x in state["counters"])
+        if capacity != self.capacity:
+            raise ReplayBufferError(f"saved buffer has capacity {capacity}, this one {self.capacity}")
+        for k in self._COLUMNS:
+            getattr(self, k)[:size] = state[k].to(self.device, getattr(self, k).dtype)
+        self._pos, self._size, self._protected = pos, size, protected
+
+    def _gather(self, idx: Tensor) -> Batch:
+        return Batch(
+            obs=self.obs[idx].float(),
+            action=self.action[idx],
+            reward=self.reward[idx],
+            next_obs=self.next_obs[idx].float(),
+            terminated=self.terminated[idx],
+            truncated=self.truncated[idx],
+            is_demo=self.is_demo[idx],
+        )
+
+    def _add_protected(self, cols: dict[str, Tensor], n: int) -> None:
+        if self._size > self._protected:
+            raise ReplayBufferError(
+                "with keep_demos=True, demonstrations must be added before any online data "
+                f"({self._size - self._protected} online rows are already stored)"
+            )
+        if self._protected + n > self.capacity:
+            raise ReplayBufferError(
+                f"{n} demo rows do not fit: {self._protected} of {self.capacity} rows already hold protected demos"
+            )
+        self._write(cols, slice(0, n), self._protected)
+        self._protected += n
+        self._pos = self._protected % self.capacity
+        self._size = self._protected
+
+    def _write(self, cols: dict[str, Tensor], rows: slice, start: int) -> None:
+        stop = start + (rows.stop - rows.start)
+        for name, value in cols.items():
+            getattr(self, name)[start:stop].copy_(value[rows])
+
+    def _columns(self, obs, action, reward, next_obs, terminated, truncated, is_demo) -> dict[str, Tensor]:
+        def tensor(x: ArrayLike, dtype: torch.dtype) -> Tensor:
+            return torch.as_tensor(x, dtype=dtype, device=self.device)
+
+        cols = {
+            "obs": tensor(obs, self.obs.dtype),
+            "action": tensor(action, torch.float32),
+            "reward": tensor(reward, torch.float32),
+            "next_obs": tensor(next_obs, self.obs.dtype),
+            "terminated": tensor(terminated, torch.bool),
+            "truncated": tensor(truncated, torch.bool),
+        }
+        if cols["obs"].ndim != 2:
+            raise ReplayBufferError(f"add_batch needs obs of shape (N, {self.obs_dim}), got {tuple(cols['obs'].shape)}")
+        n = cols["obs"].shape[0]
+        demo = tensor(is_demo, torch.bool)
+        cols["is_demo"] = demo.expand(n) if demo.ndim == 0 else demo
+        expected = {
+            "obs": (n, self.obs_dim),
+            "action": (n, self.action_dim),
+            "reward": (n,),
+            "next_obs": (n, self.obs_dim),
+            "terminated": (n,),
+            "truncated": (n,),
+            "is_demo": (n,),
+        }
+        bad = [f"{k}: expected {expected[k]}, got {tuple(v.shape)}" for k, v in cols.items() if v.shape != expected[k]]
+        if bad:
+            raise ReplayBufferError(
+                "add_batch needs obs/next_obs (N, D), action (N, A) and reward/terminated/truncated/is_demo (N,) "
+                f"with D={self.obs_dim}, A={self.action_dim}; " + "; ".join(bad)
+            )
+        return cols

@@ -1,0 +1,195 @@
+"""Networks of the SAC core: an MLP, the squashed-Gaussian actor and a vectorised twin critic. No training logic.
+
+Sizes and initialisation follow the reference (SB3 SAC ``MlpPolicy`` with ``net_arch=[1024, 1024]``): ReLU MLPs,
+PyTorch's default ``nn.Linear`` init U(-1/sqrt(fan_in), 1/sqrt(fan_in)) for weights and biases, a state-dependent
+log-std head clamped to [log_std_min, log_std_max], and ``n_critics`` independent Q-MLPs on concat(obs, action).
+
+Actions live in the scaled box [-1, 1]^A; mapping to environment units is the caller's job.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+_LOG_2 = math.log(2.0)
+_LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
+ATANH_CLIP = 1.0 - 1e-6
+"""Actions are clipped to +-ATANH_CLIP before atanh when the log-prob of a given (e.g. demo) action is needed."""
+
+
+def init_fan_in_uniform_(tensor: Tensor, fan_in: int, generator: torch.Generator | None = None) -> Tensor:
+    """In-place U(-1/sqrt(fan_in), 1/sqrt(fan_in)): ``nn.Linear``'s default init for weight and bias."""
+    bound = 1.0 / math.sqrt(fan_in)
+    with torch.no_grad():
+        return tensor.uniform_(-bound, bound, generator=generator)
+
+
+class MLP(nn.Sequential):
+    """Linear -> ReLU -> ... -> Linear. ``out_dim=None`` ends with the last hidden ReLU (a feature trunk)."""
+
+    def __init__(
+        self,
+        in_dim: int,
+        hidden_sizes: Sequence[int],
+        out_dim: int | None = None,
+        generator: torch.Generator | None = None,
+    ) -> None:
+        layers: list[nn.Module] = []
+        sizes = [in_dim, *hidden_sizes]
+        for fan_in, fan_out in zip(sizes[:-1], sizes[1:], strict=True):
+            layers += [nn.Linear(fan_in, fan_out), nn.ReLU()]
+        if out_dim is not None:
+            layers.append(nn.Linear(sizes[-1], out_dim))
+        super().__init__(*layers)
+        self.out_features = sizes[-1] if out_dim is None else out_dim
+        for layer in self:
+            if isinstance(layer, nn.Linear):
+                init_fan_in_uniform_(layer.weight, layer.in_features, generator)
+                init_fan_in_uniform_(layer.bias, layer.in_features, generator)
+
+
+class PolicySample(NamedTuple):
+    """A reparameterised action in [-1, 1]^A and its log-density log pi(action | obs) of shape (B,)."""
+
+    action: Tensor
+    log_prob: Tensor
+
+
+def _tanh_log_det(pre_tanh: Tensor) -> Tensor:
+    """sum_i log(1 - tanh(u_i)^2), written stably as 2 * (log 2 - u - softplus(-2u))."""
+    return (2.0 * (_LOG_2 - pre_tanh - F.softplus(-2.0 * pre_tanh))).sum(-1)
+
+
+class SquashedGaussianActor(nn.Module):
+    """pi(a|s): a = tanh(u), u ~ N(mu(s), exp(log_std(s))^2); the deterministic action is tanh(mu(s)).
+
+    log pi(a|s) = sum_i log N(u_i; mu_i, sigma_i) - sum_i log(1 - tanh(u_i)^2), computed with the exact stable form of
+    the tanh correction (SB3 adds 1e-6 inside the log instead; the two agree away from |a| = 1).
+
+    AWAC reuses this actor. That deviates from the reference's d3rlpy 1.1.1 AWAC, whose policy is a *non-squashed*
+    Gaussian N(tanh(mu(s)), sigma) with a state-independent log-sigma in [-6, 0]; sharing one actor keeps one
+    ``act``/checkpoint path for all four methods, and ``log_prob`` evaluates buffer actions through atanh.
+    """
+
+    def __init__(
+        self,
+        obs_dim: int,
+        action_dim: int,
+        hidden_sizes: Sequence[int],
+        log_std_min: float = -20.0,
+        log_std_max: float = 2.0,
+        generator: torch.Generator | None = None,
+    ) -> None:
+        super().__init__()
+        self.action_dim = action_dim
+        self.log_std_min = log_std_min
+        self.log_std_max = log_std_max
+        self.trunk = MLP(obs_dim, hidden_sizes, generator=generator)
+        self.head = nn.Linear(self.trunk.out_features, 2 * action_dim)  # [mu | log_std]
+        init_fan_in_uniform_(self.head.weight, self.head.in_features, generator)
+        init_fan_in_uniform_(self.head.bias, self.head.in_features, generator)
+
+    def forward(self, obs: Tensor) -> tuple[Tensor, Tensor]:
+        """(mu, log_std) of the pre-tanh Gaussian, each (B, A); log_std hard-clamped like SB3."""
+        mu, log_std = self.head(self.trunk(obs)).chunk(2, dim=-1)
+        return mu, log_std.clamp(self.log_std_min, self.log_std_max)
+
+    def sample(self, obs: Tensor, generator: torch.Generator | None = None) -> PolicySample:
+        """Reparameterised sample a = tanh(mu + sigma * eps) with its log-prob (gradients flow through both)."""
+        mu, log_std = self(obs)
+        eps = torch.randn(mu.shape, generator=generator, device=mu.device, dtype=mu.dtype)
+        pre_tanh = mu + log_std.exp() * eps
+        gaussian = (-0.5 * eps.square() - log_std - _LOG_SQRT_2PI).sum(-1)
+        return PolicySample(torch.tanh(pre_tanh), gaussian - _tanh_log_det(pre_tanh))
+
+    def log_prob(self, obs: Tensor, action: Tensor) -> Tensor:
+        """log pi(action | obs) of given actions in [-1, 1] (clipped to +-ATANH_CLIP first), shape (B,)."""
+        mu, log_std = self(obs)
+        pre_tanh = torch.atanh(action.clamp(-ATANH_CLIP, ATANH_CLIP))
+        z = (pre_tanh - mu) * torch.exp(-log_std)
+        gaussian = (-0.5 * z.square() - log_std - _LOG_SQRT_2PI).sum(-1)
+        return gaussian - _tanh_log_det(pre_tanh)
+
+    def deterministic(self, obs: Tensor) -> Tensor:
+        """The evaluation action tanh(mu(obs))."""
+        mu, _ = self(obs)
+        return torch.tanh(mu)
+
+
+class TwinCritic(nn.Module):
+    """``n_critics`` Q-MLPs on concat(obs, action), evaluated together with batched matmuls.
+
+    Each member i is the usual ``Linear(obs+act, h1) -> ReLU -> ... -> Linear(h_last, 1)`` (member 0 is ``qf1``,
+    member 1 ``qf2``); the weights of all members are stacked on a leading axis so one ``baddbmm`` runs a layer for
+    every member. The first layer is split into an observation part and an action part. That is the same function,
+    and it lets the actor loss back-propagate into the (small) action part only (``detach_params=True``) instead of
+    through the whole (obs + action)-wide first layer.
+    """
+
+    def __init__(
+        self,
+        obs_dim: int,
+        action_dim: int,
+        hidden_sizes: Sequence[int],
+        n_critics: int = 2,
+        generator: torch.Generator | None = None,
+    ) -> None:
+        super().__init__()
+        sizes = [*hidden_sizes, 1]
+        fan_in = obs_dim + action_dim
+        self.n_critics = n_critics
+        self.in_obs = nn.Parameter(torch.empty(n_critics, obs_dim, sizes[0]))
+        self.in_action = nn.Parameter(torch.empty(n_critics, action_dim, sizes[0]))
+        self.in_bias = nn.Parameter(torch.empty(n_critics, 1, sizes[0]))
+        for p in (self.in_obs, self.in_action, self.in_bias):
+            init_fan_in_uniform_(p, fan_in, generator)
+        self.weights = nn.ParameterList()
+        self.biases = nn.ParameterList()
+        for layer_in, layer_out in zip(sizes[:-1], sizes[1:], strict=True):
+            w = nn.Parameter(torch.empty(n_critics, layer_in, layer_out))
+            b = nn.Parameter(torch.empty(n_critics, 1, layer_out))
+            init_fan_in_uniform_(w, layer_in, generator)
+            init_fan_in_uniform_(b, layer_in, generator)
+            self.weights.append(w)
+            self.biases.append(b)
+
+    def forward(self, obs: Tensor, action: Tensor, *, detach_params: bool = False) -> Tensor:
+        """Q-values of every member, shape (n_critics, *action.shape[:-1]).
+
+        ``obs`` is (B, D); ``action`` is (B, A) or (K, B, A) for K action sets scored on the same observations (the
+        observation part of the first layer is computed once). ``detach_params=True`` treats the critic as a fixed
+        function: gradients reach ``action`` but no critic parameter.
+        """
+        return self.q_from_features(self.obs_features(obs, detach_params=detach_params), action,
+                                    detach_params=detach_params)
+
+    def obs_features(self, obs: Tensor, *, detach_params: bool = False) -> Tensor:
+        """Observation part of the first layer plus its bias, (n_critics, B, H1); the expensive, action-free part."""
+        weight, bias = self.in_obs, self.in_bias
+        if detach_params:
+            weight, bias = weight.detach(), bias.detach()
+        return torch.baddbmm(bias, obs.expand(self.n_critics, *obs.shape), weight)
+
+    def q_from_features(self, obs_features: Tensor, action: Tensor, *, detach_params: bool = False) -> Tensor:
+        """Finish ``forward`` from ``obs_features`` for actions (B, A) or (K, B, A)."""
+        n, batch, width = obs_features.shape
+        lead = action.shape[:-1]
+        n_sets = action.numel() // (batch * action.shape[-1])
+
+        def param(p: Tensor) -> Tensor:
+            return p.detach() if detach_params else p
+
+        h = obs_features
+        if n_sets > 1:
+            h = h.unsqueeze(1).expand(n, n_sets, batch, width).reshape(n, n_sets * batch, width)
+        flat_action = action.reshape(1, n_sets * batch, action.shape[-1]).expand(n, -1, -1)
+        h = torch.baddbmm(h, flat_action, param(self.in_action))
+        for w, b in zip(self.weights, self.biases, strict=True):
+            h = torch.baddbmm(param(b), h.relu_(), param(w))  # in place: baddbmm's backward does not need its output
+        return h.view(n, *lead)

@@ -1,0 +1,82 @@
+"""Networks: the vectorised twin critic is n ordinary MLPs; the actor's densities are consistent."""
+
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn.functional as F
+
+from gpayn_policies.networks import SquashedGaussianActor, TwinCritic
+
+from .conftest import ACTION_DIM, OBS_DIM
+
+
+def _member_mlp(critic: TwinCritic, i: int, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+    """Member i evaluated as a plain Linear/ReLU stack on concat(obs, action)."""
+    w1 = torch.cat([critic.in_obs[i], critic.in_action[i]])  # (D + A, H)
+    h = torch.cat([obs, action], -1) @ w1 + critic.in_bias[i, 0]
+    for w, b in zip(critic.weights, critic.biases, strict=True):
+        h = F.relu(h) @ w[i] + b[i, 0]
+    return h[:, 0]
+
+
+def test_twin_critic_equals_independent_mlps_on_concatenated_input() -> None:
+    torch.manual_seed(0)
+    critic = TwinCritic(OBS_DIM, ACTION_DIM, (16, 8), n_critics=2)
+    obs, action = torch.randn(5, OBS_DIM), torch.rand(5, ACTION_DIM) * 2 - 1
+    q = critic(obs, action)
+    assert q.shape == (2, 5)
+    for i in range(2):
+        torch.testing.assert_close(q[i], _member_mlp(critic, i, obs, action))
+
+
+def test_twin_critic_scores_several_action_sets_like_separate_calls() -> None:
+    critic = TwinCritic(OBS_DIM, ACTION_DIM, (16,), generator=torch.Generator().manual_seed(1))
+    obs = torch.randn(4, OBS_DIM)
+    actions = torch.rand(3, 4, ACTION_DIM)
+    q = critic(obs, actions)
+    assert q.shape == (2, 3, 4)
+    for k in range(3):
+        torch.testing.assert_close(q[:, k], critic(obs, actions[k]))
+
+
+def test_detached_critic_passes_gradients_to_the_action_only() -> None:
+    critic = TwinCritic(OBS_DIM, ACTION_DIM, (16, 16))
+    action = torch.zeros(4, ACTION_DIM, requires_grad=True)
+    critic(torch.randn(4, OBS_DIM), action, detach_params=True).sum().backward()
+    assert action.grad is not None and action.grad.abs().sum() > 0
+    assert all(p.grad is None for p in critic.parameters())
+
+
+def test_init_matches_nn_linear_bounds() -> None:
+    critic = TwinCritic(100, 20, (64, 64))
+    assert critic.in_obs.abs().max() <= 1 / math.sqrt(120)
+    assert critic.weights[0].abs().max() <= 1 / math.sqrt(64)
+
+
+def test_actor_sample_log_prob_matches_log_prob_of_the_same_action() -> None:
+    actor = SquashedGaussianActor(OBS_DIM, ACTION_DIM, (32,), generator=torch.Generator().manual_seed(0))
+    obs = torch.randn(64, OBS_DIM)
+    sample = actor.sample(obs, torch.Generator().manual_seed(1))
+    assert sample.action.abs().max() < 1
+    torch.testing.assert_close(actor.log_prob(obs, sample.action), sample.log_prob, atol=2e-3, rtol=1e-4)
+
+
+def test_actor_log_prob_matches_change_of_variables_with_torch_distributions() -> None:
+    actor = SquashedGaussianActor(OBS_DIM, ACTION_DIM, (32,))
+    obs, action = torch.randn(8, OBS_DIM), torch.rand(8, ACTION_DIM) * 1.8 - 0.9
+    mu, log_std = actor(obs)
+    u = torch.atanh(action)
+    expected = torch.distributions.Normal(mu, log_std.exp()).log_prob(u).sum(-1) - torch.log1p(-action**2).sum(-1)
+    torch.testing.assert_close(actor.log_prob(obs, action), expected, atol=1e-4, rtol=1e-4)
+
+
+def test_deterministic_action_is_tanh_of_the_mean_and_log_std_is_clamped() -> None:
+    actor = SquashedGaussianActor(OBS_DIM, ACTION_DIM, (8,), log_std_min=-1.0, log_std_max=0.5)
+    with torch.no_grad():
+        actor.head.bias[ACTION_DIM:] = 100.0
+    obs = torch.randn(3, OBS_DIM)
+    mu, log_std = actor(obs)
+    torch.testing.assert_close(actor.deterministic(obs), torch.tanh(mu))
+    assert torch.all(log_std == 0.5)
