@@ -1,0 +1,74 @@
+"""The evaluation card (``README.md``) of a checkpoint: what was trained on what, and how well it does."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from gpayn_policies.train_config import TrainConfig
+
+
+def _fmt(x: object, digits: int = 2) -> str:
+    return f"{x:.{digits}f}" if isinstance(x, float) and x == x else str(x)
+
+
+def write_card(folder: Path, cfg: TrainConfig, history: list[dict], evaluation: dict | None, dataset: dict,
+               env_steps: int) -> Path:
+    ev = evaluation or {}
+    budget = {"cpu": "**CPU budget (reduced settings, not the paper's)**", "paper": "paper settings",
+              "custom": "custom settings"}[cfg.budget]
+    dataset_line = (f"`{dataset.get('repo_id')}` @ `{dataset.get('revision') or 'local copy'}` "
+                    f"({dataset.get('transitions')} transitions, demo success {_fmt(dataset.get('successful_demo_rate'))})"
+                    if dataset else "none (plain SAC)")
+    front = {"library": "gpayn", "method": cfg.method, "object": cfg.object, "grasp_generator": cfg.generator,
+             "observations": cfg.obs, "budget": cfg.budget, "env_steps": env_steps,
+             "success_rate": ev.get("success_rate"), "eval_episodes": ev.get("episodes"),
+             "dataset": dataset.get("repo_id"), "dataset_revision": dataset.get("revision")}
+    rows = "\n".join(f"| {h['step']} | {_fmt(h['success_rate'])} | [{_fmt(h['ci_low'])}, {_fmt(h['ci_high'])}] | "
+                     f"{_fmt(h['mean_length'], 0)} | {_fmt(h['eval_return'], 1)} |" for h in history)
+    text = f"""---
+{chr(10).join(f"{k}: {json.dumps(v)}" for k, v in front.items())}
+---
+
+# {cfg.method} — {cfg.object} / {cfg.generator}
+
+A G-PAYN-family grasping policy for the simulated iCub right hand (gpayn), trained with {budget}.
+
+| | |
+|---|---|
+| method | `{cfg.method}` |
+| object / grasp generator | `{cfg.object}` / `{cfg.generator}` |
+| observations | `{cfg.obs}` ({"23-d proprioception + touch + object centre" if cfg.obs == "state" else "23-d state + 2560-d CLIP/Flare"}) |
+| demo dataset | {dataset_line} |
+| environment steps | {env_steps} |
+| network | 2 x {cfg.sac.hidden_sizes[0]} ReLU (actor and each critic), batch {cfg.sac.batch_size}, 1 update / {cfg.sac.train_freq} env steps |
+| seed / device | {cfg.seed} / {cfg.device} |
+
+## Evaluation
+
+Deterministic policy (tanh of the mean), {ev.get("episodes", "?")} episodes with seeds disjoint from training:
+
+| success rate | 95% interval (Wilson) | mean episode length | mean steps to success | mean return |
+|---|---|---|---|---|
+| {_fmt(ev.get("success_rate"))} | [{_fmt(ev.get("ci_low"))}, {_fmt(ev.get("ci_high"))}] | {_fmt(ev.get("mean_length"), 0)} | {_fmt(ev.get("mean_steps_to_success"), 0)} | {_fmt(ev.get("mean_return"), 1)} |
+
+![learning curve](learning_curve.png)
+
+| env steps | success | 95% interval | mean length | return |
+|---|---|---|---|---|
+{rows}
+
+## Use
+
+```python
+from gpayn_policies.checkpoint import from_pretrained
+agent, config = from_pretrained("{folder}")
+```
+
+```bash
+python -m gpayn_policies.evaluate {folder} --episodes 20
+```
+"""
+    path = Path(folder) / "README.md"
+    path.write_text(text)
+    return path

@@ -1,0 +1,149 @@
+"""Checkpoint folders: weights as safetensors (no pickles), configs as JSON, optional training state for resume.
+
+Layout of ``<dir>/``::
+
+    model.safetensors        actor.*, critic.*, critic_target.*, log_alpha
+    config.json              policy architecture + observation contract (what ``from_pretrained`` must match)
+    train_config.json        the full training config (method, env, dataset repo@revision, budget, ...)
+    README.md                evaluation card (``card.py``)
+    learning_curve.png       when training produced one
+    training_state/          optional: optimizer tensors (safetensors) + counters/RNG (JSON), replay buffer
+
+``from_pretrained`` loads strictly: a missing, unexpected or mis-shaped tensor is an error naming it.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import asdict
+from pathlib import Path
+
+import torch
+from safetensors.torch import load_file, save_file
+
+from envs.errors import GpaynError
+from gpayn_policies.agent import SACAgent
+from gpayn_policies.config import SACConfig
+
+FORMAT = "gpayn-sac-checkpoint"
+FORMAT_VERSION = 1
+
+
+class CheckpointError(GpaynError):
+    """A checkpoint is missing, malformed, or does not match the requested architecture."""
+
+
+def _model_tensors(agent: SACAgent) -> dict[str, torch.Tensor]:
+    out = {f"actor.{k}": v for k, v in agent.actor.state_dict().items()}
+    out.update({f"critic.{k}": v for k, v in agent.critic.state_dict().items()})
+    out.update({f"critic_target.{k}": v for k, v in agent.critic_target.state_dict().items()})
+    out["log_alpha"] = agent.log_alpha.detach().reshape(1)
+    return {k: v.detach().contiguous().cpu() for k, v in out.items()}
+
+
+def policy_config(agent: SACAgent, obs_mode: str, obs_names: list[str]) -> dict:
+    cfg = agent.cfg
+    return {"format": FORMAT, "format_version": FORMAT_VERSION, "obs_dim": agent.obs_dim,
+            "action_dim": agent.action_dim, "obs_mode": obs_mode, "obs_names": obs_names,
+            "sac": {**asdict(cfg), "hidden_sizes": list(cfg.hidden_sizes)}}
+
+
+def save_pretrained(agent: SACAgent, path: str | Path, *, obs_mode: str, obs_names: list[str],
+                    train_config: dict | None = None, training_state: bool = False,
+                    extra_state: dict | None = None) -> Path:
+    """Write a checkpoint folder (atomically: a temporary folder renamed into place)."""
+    path = Path(path)
+    tmp = path.parent / f".{path.name}.tmp"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir(parents=True)
+    save_file(_model_tensors(agent), tmp / "model.safetensors", metadata={"format": FORMAT})
+    (tmp / "config.json").write_text(json.dumps(policy_config(agent, obs_mode, obs_names), indent=2))
+    if train_config is not None:
+        (tmp / "train_config.json").write_text(json.dumps(train_config, indent=2, default=str))
+    if training_state:
+        _save_training_state(agent, tmp / "training_state", extra_state or {})
+    if path.exists():
+        shutil.rmtree(path)
+    tmp.replace(path)
+    return path
+
+
+def _save_training_state(agent: SACAgent, path: Path, extra: dict) -> None:
+    path.mkdir()
+    tensors: dict[str, torch.Tensor] = {}
+    groups: dict[str, list] = {}
+    for name in ("actor_optimizer", "critic_optimizer", "alpha_optimizer"):
+        sd = getattr(agent, name).state_dict()
+        groups[name] = sd["param_groups"]
+        for idx, st in sd["state"].items():
+            for key, value in st.items():
+                tensors[f"{name}.{idx}.{key}"] = torch.as_tensor(value).detach().contiguous().cpu()
+    buffer = extra.pop("buffer", None)
+    if buffer is not None:
+        tensors.update({f"buffer.{k}": v.contiguous().cpu() for k, v in buffer.items()})
+    save_file(tensors, path / "optimizers.safetensors")
+    state = {"param_groups": groups, "num_updates": agent.num_updates,
+             "generator": agent.generator.get_state().tolist(), **extra}
+    (path / "state.json").write_text(json.dumps(state, default=str))
+
+
+def load_training_state(agent: SACAgent, path: str | Path) -> dict:
+    """Restore optimizers, counters and RNG into ``agent``; returns the extra state (step, rng, buffer tensors)."""
+    path = Path(path) / "training_state"
+    if not path.is_dir():
+        raise CheckpointError(f"{path.parent} has no training_state/ to resume from")
+    tensors = load_file(path / "optimizers.safetensors", device=str(agent.device))
+    state = json.loads((path / "state.json").read_text())
+    for name in ("actor_optimizer", "critic_optimizer", "alpha_optimizer"):
+        opt = getattr(agent, name)
+        per_param: dict[int, dict] = {}
+        prefix = f"{name}."
+        for key, value in tensors.items():
+            if key.startswith(prefix):
+                idx, field = key[len(prefix):].split(".", 1)
+                per_param.setdefault(int(idx), {})[field] = value.cpu() if field == "step" else value
+        opt.load_state_dict({"state": per_param, "param_groups": state["param_groups"][name]})
+    agent.num_updates = int(state["num_updates"])
+    agent.generator.set_state(torch.tensor(state["generator"], dtype=torch.uint8))
+    state["buffer"] = {k.removeprefix("buffer."): v for k, v in tensors.items() if k.startswith("buffer.")}
+    return state
+
+
+def _norm(v: object) -> object:
+    return list(v) if isinstance(v, (list, tuple)) else v
+
+
+def from_pretrained(path: str | Path, *, device: str | torch.device = "cpu",
+                    expect: dict | None = None) -> tuple[SACAgent, dict]:
+    """Load a checkpoint folder (or ``hub:ns/name[@rev]`` after ``pull``) strictly; returns (agent, config).
+
+    ``expect`` may pin ``obs_dim``, ``action_dim``, ``obs_mode`` or ``hidden_sizes``: any difference is refused.
+    """
+    path = Path(path)
+    cfg_path, weights = path / "config.json", path / "model.safetensors"
+    if not cfg_path.is_file() or not weights.is_file():
+        raise CheckpointError(f"{path} is not a checkpoint folder (needs config.json and model.safetensors)")
+    config = json.loads(cfg_path.read_text())
+    if config.get("format") != FORMAT:
+        raise CheckpointError(f"{cfg_path} is not a {FORMAT} config")
+    for key, want in (expect or {}).items():
+        have = config["sac"]["hidden_sizes"] if key == "hidden_sizes" else config.get(key)
+        if _norm(have) != _norm(want):
+            raise CheckpointError(f"checkpoint {path} has {key}={have}, expected {want}")
+    sac = SACConfig(**{**config["sac"], "hidden_sizes": tuple(config["sac"]["hidden_sizes"])})
+    agent = SACAgent(config["obs_dim"], config["action_dim"], sac, device=device)
+    tensors = load_file(weights, device=str(agent.device))
+    expected = _model_tensors(agent)
+    missing, unexpected = sorted(set(expected) - set(tensors)), sorted(set(tensors) - set(expected))
+    bad_shape = sorted(k for k in set(expected) & set(tensors) if expected[k].shape != tensors[k].shape)
+    if missing or unexpected or bad_shape:
+        raise CheckpointError(f"checkpoint {path} does not match the architecture: missing {missing[:5]}, "
+                              f"unexpected {unexpected[:5]}, wrong shape {bad_shape[:5]}")
+    for prefix, module in (("actor.", agent.actor), ("critic.", agent.critic),
+                           ("critic_target.", agent.critic_target)):
+        module.load_state_dict({k[len(prefix):]: v for k, v in tensors.items() if k.startswith(prefix)}, strict=True)
+    with torch.no_grad():
+        agent.log_alpha.copy_(tensors["log_alpha"].reshape(()))
+    return agent, config

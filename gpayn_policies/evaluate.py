@@ -1,0 +1,86 @@
+"""``python -m gpayn_policies.evaluate CHECKPOINT_DIR_OR_REPO``: deterministic evaluation of a trained policy.
+
+Prints and writes (``--out DIR``, default ``<checkpoint>/eval``) the success rate with its 95 % interval, mean steps
+to success, per-episode outcomes (``outcomes.csv``, ``summary.json``) and a PNG strip of the first episode.
+A hub repo is given as ``hub:ns/name[@rev]``; it is pulled into ``outputs/hub/<ns>/<name>@<rev>`` first.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from pathlib import Path
+
+from envs.errors import GpaynError
+
+
+def resolve_checkpoint(spec: str) -> Path:
+    if spec.startswith("hub:"):
+        from gpayn_data import hub
+
+        repo, rev = hub.resolve(spec.removeprefix("hub:"))
+        rev = rev or "latest"
+        dest = Path("outputs/hub") / f"{repo}@{rev}"
+        if not (dest / "config.json").is_file():
+            hub.pull(repo, revision=rev, dest=dest, repo_type="model")
+        return dest
+    path = Path(spec)
+    if (path / "checkpoints" / "last").exists():
+        path = (path / "checkpoints" / "last").resolve()
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m gpayn_policies.evaluate", description=__doc__.splitlines()[0])
+    ap.add_argument("checkpoint")
+    ap.add_argument("--episodes", type=int, default=20)
+    ap.add_argument("--seed", type=int, default=None, help="first evaluation seed (default: the disjoint eval seeds)")
+    ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--no-strip", action="store_true", help="skip the PNG strip (no rendering)")
+    a = ap.parse_args(argv)
+    try:
+        if a.episodes < 1:
+            raise GpaynError(f"--episodes must be >= 1, got {a.episodes}")
+        from gpayn_policies.checkpoint import from_pretrained
+        from gpayn_policies.evaluation import EVAL_SEED_BASE, evaluate_policy
+        from gpayn_policies.train_config import TrainConfig
+        from gpayn_policies.trainer import make_env
+
+        path = resolve_checkpoint(a.checkpoint)
+        agent, config = from_pretrained(path)
+        tc = json.loads((path / "train_config.json").read_text()) if (path / "train_config.json").is_file() else {}
+        cfg = TrainConfig.from_dict({**tc, "resume": False}) if tc else None
+        if cfg is None:
+            raise GpaynError(f"{path} has no train_config.json: cannot tell which env to evaluate in")
+    except GpaynError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    env = make_env(cfg, render=not a.no_strip)
+    frames: list | None = None if a.no_strip else []
+    ev = evaluate_policy(agent, env, a.episodes, config["obs_mode"],
+                         seed_base=EVAL_SEED_BASE if a.seed is None else a.seed, frames=frames)
+    out = a.out or path / "eval"
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").write_text(json.dumps(ev.to_dict(), indent=2))
+    with (out / "outcomes.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=["seed", "success", "cause", "length", "return"])
+        w.writeheader()
+        w.writerows(ev.outcomes)
+    if frames:
+        import numpy as np
+        from PIL import Image
+
+        Image.fromarray(np.concatenate(frames[:8], axis=1)).save(out / "episode_strip.png")
+    print(f"{path}: success {ev.success_rate:.2f} [{ev.ci_low:.2f}, {ev.ci_high:.2f}] over {ev.episodes} episodes, "
+          f"mean length {ev.mean_length:.0f}, mean steps to success {ev.mean_steps_to_success:.0f}")
+    for o in ev.outcomes:
+        print(f"  seed {o['seed']}: {'success' if o['success'] else 'fail'} ({o['cause']}), {o['length']} steps")
+    print(f"wrote {out}/summary.json, outcomes.csv" + (", episode_strip.png" if frames else ""))
+    env.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

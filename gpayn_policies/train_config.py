@@ -1,0 +1,102 @@
+"""``TrainConfig``: everything a training run needs, loadable from a YAML/JSON file and overridable by CLI flags.
+
+Defaults are the paper's (state observations aside: ``obs: vision`` is the paper's setting). The SAC core's own
+hyperparameters live in the nested ``sac`` section (``gpayn_policies.config.SACConfig``).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Literal
+
+from gpayn_policies.config import SACConfig
+from gpayn_policies.errors import PolicyConfigError
+
+Budget = Literal["paper", "cpu", "custom"]
+
+
+@dataclass
+class TrainConfig:
+    method: Literal["sac", "gpayn", "oerld", "awac"] = "gpayn"
+    dataset: str | None = None
+    """Demo dataset repo id (gpayn, oerld, awac); e.g. local/icub_sugar."""
+    dataset_root: str | None = None
+    """Dataset directory (default: datasets/<repo> or $HF_LEROBOT_HOME/<repo>)."""
+    dataset_revision: str | None = None
+    """Hub revision of the dataset (pulled from the local hub); None = the local copy as it is."""
+    object: str = "004_sugar_box"
+    generator: str = "superquadric"
+    obs: Literal["state", "vision"] = "vision"
+    steps: int = 5_000_000
+    """Online environment steps."""
+    eval_every: int = 100_000
+    """Environment steps between evaluations (and checkpoints)."""
+    eval_episodes: int = 5
+    seed: int = 0
+    device: str = "cpu"
+    output: str = "outputs/train"
+    resume: bool = False
+    num_envs: int = 1
+    """Parallel training environments (gymnasium vector env; > 1 uses one process per env)."""
+    max_episode_steps: int = 2000
+    budget: Budget = "paper"
+    """Label shown on plots and cards: "paper" (the paper's settings), "cpu" (reduced), or "custom"."""
+    save_buffer_max_mb: float = 512.0
+    """Replay buffers up to this size are saved with the training state, so a resume continues exactly."""
+    sac: SACConfig = field(default_factory=lambda: SACConfig(method="gpayn"))
+
+    def __post_init__(self) -> None:
+        if isinstance(self.sac, dict):
+            sac = dict(self.sac)
+            if "hidden_sizes" in sac:
+                sac["hidden_sizes"] = tuple(sac["hidden_sizes"])
+            self.sac = SACConfig(**{**sac, "method": self.method})
+        elif self.sac.method != self.method:
+            self.sac = SACConfig(**{**asdict(self.sac), "method": self.method})
+        if self.method != "sac" and not self.dataset and not self.dataset_root:
+            raise PolicyConfigError(f"method {self.method!r} needs demonstrations: pass --dataset REPO_ID")
+        for name in ("steps", "eval_every", "eval_episodes", "num_envs", "max_episode_steps"):
+            if getattr(self, name) < (0 if name == "eval_episodes" else 1):
+                raise PolicyConfigError(f"{name} must be positive, got {getattr(self, name)}")
+        if self.obs not in ("state", "vision"):
+            raise PolicyConfigError(f"obs must be 'state' or 'vision', got {self.obs!r}")
+        if self.device.startswith("cuda"):
+            import torch
+
+            if not torch.cuda.is_available():
+                raise PolicyConfigError("device 'cuda' requested but no CUDA device is available; use --device cpu")
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["sac"]["hidden_sizes"] = list(self.sac.hidden_sizes)
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict) -> TrainConfig:
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise PolicyConfigError(f"unknown config keys {unknown}; valid keys: {sorted(known)}")
+        sac_known = {f.name for f in fields(SACConfig)}
+        bad_sac = sorted(set(data.get("sac", {})) - sac_known)
+        if bad_sac:
+            raise PolicyConfigError(f"unknown sac keys {bad_sac}; valid keys: {sorted(sac_known)}")
+        return cls(**data)
+
+
+def load_config_file(path: str | Path) -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise PolicyConfigError(f"config file not found: {path}")
+    text = path.read_text()
+    if path.suffix in (".yaml", ".yml"):
+        import yaml
+
+        data = yaml.safe_load(text) or {}
+    else:
+        data = json.loads(text)
+    if not isinstance(data, dict):
+        raise PolicyConfigError(f"{path} must hold a mapping of config keys")
+    return data

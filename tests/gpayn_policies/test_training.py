@@ -1,0 +1,129 @@
+"""Warm start from a real collected dataset, the training CLI, checkpoints, cards, evaluation and resume."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from gpayn_data.collect import main as collect
+from gpayn_policies.buffer import ReplayBuffer
+from gpayn_policies.checkpoint import CheckpointError, from_pretrained, save_pretrained
+from gpayn_policies.dataset_buffer import check_dataset, fill_buffer, load_transitions
+from gpayn_policies.errors import ReplayBufferError
+from gpayn_policies.train import main as train_main
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+TINY = ["--obs", "state", "--hidden", "32,32", "--batch-size", "32", "--budget", "cpu", "--eval-episodes", "1",
+        "--max-episode-steps", "150", "--generator", "true_pose"]
+
+
+@pytest.fixture(scope="module")
+def demos(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("demos") / "sugar"
+    assert collect(["--repo", "local/sugar", "--root", str(root), "--generator", "true_pose", "--episodes", "2"]) == 0
+    return root
+
+
+def test_warm_start_fills_the_buffer_with_every_transition(demos: Path) -> None:
+    import pyarrow.parquet as pq
+
+    from gpayn_data import episodes
+    from gpayn_data import features as F
+
+    batch = load_transitions(demos, mode="state")
+    table = pq.read_table(sorted((demos / "data").glob("*/*.parquet"))).to_pandas()
+    n = int(episodes(root=demos)["length"].sum())
+    assert len(batch) == n == len(table)
+    buf = ReplayBuffer(n + 10, 23, 15)
+    fill_buffer(buf, batch)
+    assert len(buf) == n and buf.num_demos() == n
+    np.testing.assert_allclose(buf.obs[:n].numpy(), np.stack(table[F.STATE].to_numpy()))
+    np.testing.assert_allclose(buf.action[:n].numpy(), np.stack(table[F.ACTION].to_numpy()))
+    # next observation of a non-final frame = the following frame's observation
+    np.testing.assert_allclose(buf.next_obs[0].numpy(), buf.obs[1].numpy())
+    assert int(buf.terminated[:n].sum()) + int(buf.truncated[:n].sum()) == 2  # one end per episode
+    assert buf.action[:n].abs().max() <= 1.0
+
+
+def test_dataset_contract_mismatch_is_a_clear_error(demos: Path, tmp_path: Path) -> None:
+    import shutil
+
+    bad = tmp_path / "bad"
+    shutil.copytree(demos, bad)
+    info = json.loads((bad / "meta/info.json").read_text())
+    info["features"]["observation.state"]["names"] = ["x"] * 23
+    info["fps"] = 10
+    (bad / "meta/info.json").write_text(json.dumps(info))
+    with pytest.raises(ReplayBufferError, match="fps 10.*layout"):
+        check_dataset(bad, "state")
+    with pytest.raises(ReplayBufferError, match="--clip"):
+        check_dataset(demos, "vision")
+
+
+def test_train_cli_writes_checkpoints_cards_and_resumes(demos: Path, tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    args = ["--method", "gpayn", "--dataset", "local/sugar", "--dataset-root", str(demos), "--steps", "60",
+            "--eval-every", "30", "--output", str(out), *TINY]
+    assert train_main(args) == 0
+    last = (out / "checkpoints" / "last").resolve()
+    assert last.name == "000000060"
+    for f in ("model.safetensors", "config.json", "train_config.json", "README.md", "learning_curve.png"):
+        assert (last / f).is_file(), f
+    rows = [json.loads(x) for x in (out / "metrics.jsonl").read_text().splitlines()]
+    assert [r["step"] for r in rows] == [30, 60]
+    card = (last / "README.md").read_text()
+    assert "success_rate: " + json.dumps(rows[-1]["success_rate"]) in card and "CPU budget" in card
+    assert "local/sugar" in card and "env_steps: 60" in card
+    # Refuses to overwrite, resumes on request and continues the step count.
+    assert train_main(args) == 2
+    assert train_main([*args[:7], "90", *args[8:], "--resume"]) == 0
+    rows = [json.loads(x) for x in (out / "metrics.jsonl").read_text().splitlines()]
+    assert [r["step"] for r in rows] == [30, 60, 90]
+
+
+@pytest.mark.parametrize(("argv", "needle"), [
+    (["--method", "gpayn"], "--dataset"),
+    (["--method", "magic"], "method"),
+    (["--method", "sac", "--steps", "0"], "steps"),
+    (["--config", "/nonexistent.yaml"], "not found"),
+])
+def test_train_cli_bad_input_exits_2(argv: list[str], needle: str, capsys, tmp_path: Path) -> None:
+    assert train_main([*argv, "--output", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0]
+
+
+def test_save_load_gives_identical_actions_and_strict_refusal(tmp_path: Path) -> None:
+    from gpayn_policies.agent import SACAgent
+    from gpayn_policies.config import SACConfig
+
+    agent = SACAgent(23, 15, SACConfig(hidden_sizes=(32, 32)), seed=3)
+    path = save_pretrained(agent, tmp_path / "ckpt", obs_mode="state", obs_names=["s"] * 23)
+    loaded, config = from_pretrained(path)
+    obs = torch.randn(64, 23)
+    torch.testing.assert_close(agent.act(obs, deterministic=True), loaded.act(obs, deterministic=True))
+    assert config["obs_mode"] == "state"
+    with pytest.raises(CheckpointError, match="hidden_sizes"):
+        from_pretrained(path, expect={"hidden_sizes": (64, 64)})
+    cfg = json.loads((path / "config.json").read_text())
+    cfg["sac"]["hidden_sizes"] = [16, 16]
+    (path / "config.json").write_text(json.dumps(cfg))
+    with pytest.raises(CheckpointError, match="wrong shape"):
+        from_pretrained(path)
+
+
+def test_evaluate_cli(demos: Path, tmp_path: Path, capsys) -> None:
+    from gpayn_policies.evaluate import main as evaluate_main
+
+    out = tmp_path / "run"
+    assert train_main(["--method", "sac", "--steps", "20", "--eval-every", "20", "--output", str(out), *TINY]) == 0
+    assert evaluate_main([str(out), "--episodes", "2", "--out", str(tmp_path / "ev")]) == 0
+    summary = json.loads((tmp_path / "ev" / "summary.json").read_text())
+    assert summary["episodes"] == 2 and 0.0 <= summary["success_rate"] <= 1.0
+    assert (tmp_path / "ev" / "episode_strip.png").is_file()
+    assert evaluate_main([str(tmp_path / "nothing")]) == 2
