@@ -1,0 +1,34 @@
+# G-PAYN comparison for 004_sugar_box with the vgn grasp generator.
+# `paper`: the paper's settings (vision observations, 2x1024 nets, 5M steps, 1M demo transitions, GPU).
+# `cpu`: a reduced setting that finishes within 90 minutes on 2 CPU cores (state observations, 2x256 nets, fewer
+# steps and demos); every plot and card made with it says so.
+object: 004_sugar_box
+generator: vgn
+methods: [gpayn, sac, oerld, awac]
+seed: 0
+budgets:
+  paper:
+    demo_episodes: 1650          # ~1M transitions at ~610 steps per demo, as the reference's demo buffer
+    workers: 8
+    train:
+      obs: vision
+      steps: 5000000
+      eval_every: 100000
+      eval_episodes: 5
+      device: cuda
+      max_episode_steps: 2000
+      sac: {hidden_sizes: [1024, 1024], batch_size: 256, train_freq: 10, buffer_size: 1000000,
+            awac_offline_steps: 25000}
+  cpu:
+    demo_episodes: 40
+    workers: 2
+    parallel_methods: 2
+    train:
+      obs: state
+      steps: 60000
+      eval_every: 10000
+      eval_episodes: 10
+      device: cpu
+      max_episode_steps: 1000
+      sac: {hidden_sizes: [256, 256], batch_size: 256, train_freq: 10, buffer_size: 200000,
+            awac_offline_steps: 5000}
