@@ -261,8 +261,10 @@ class ICubGraspEnv(gym.Env):
         mujoco.mj_forward(m, d)
         mujoco.mj_step(m, d, nstep=_SETTLE_SUBSTEPS)
         self._object_init_pose = np.concatenate([self.object_pos, self.object_quat])
-        scene = GraspScene(m, d, self.object, self.ik, self._arm_q0.copy(), self.np_random,
-                           render_depth=self._render_depth)
+        # The generator gets its own stream drawn from the episode's seed, so a proposal depends only on the seed
+        # (not on how many episodes this env instance ran before: workers and resumes give the same episodes).
+        gen_rng = np.random.default_rng(int(self.np_random.integers(0, 2**63 - 1)))
+        scene = GraspScene(m, d, self.object, self.ik, self._arm_q0.copy(), gen_rng, render_depth=self._render_depth)
         try:
             proposal = self.generator.propose(scene)
         except NoGraspFound as exc:

@@ -90,11 +90,18 @@ class ArmIK:
         self.task.set_target(target)
         cfg = self.configuration
         it = 0
+        best, best_it = np.inf, 0
         for it in range(1, iterations + 1):  # noqa: B007 - reported
             vel = mink.solve_ik(cfg, tasks, 1.0, solver="daqp", damping=1e-4, limits=self.limits)
             cfg.integrate_inplace(vel, 1.0)
             err = self.task.compute_error(cfg)
-            if np.linalg.norm(err[:3]) < self.tol_pos and np.linalg.norm(err[3:]) < self.tol_rot:
+            pos_norm, rot_norm = np.linalg.norm(err[:3]), np.linalg.norm(err[3:])
+            if pos_norm < self.tol_pos and rot_norm < self.tol_rot:
+                break
+            # Stalled (at joint limits or an unreachable target): stop once 20 iterations gained < 0.1 mm.
+            if pos_norm < best - 1e-4:
+                best, best_it = pos_norm, it
+            elif it - best_it >= 20:
                 break
         site_pos = cfg.data.site_xpos[self._site]
         site_rot = cfg.data.site_xmat[self._site].reshape(3, 3)

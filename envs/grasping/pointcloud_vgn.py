@@ -139,8 +139,7 @@ class VgnGenerator:
     name = "vgn"
 
     def __init__(self, *, weights: str | Path | None = None, center: Literal["footprint", "median"] = "footprint",
-                 center_z_offset: float = 0.0, noise_std: float = 0.0, max_points: int | None = 4000,
-                 seed: int = 0) -> None:
+                 center_z_offset: float = 0.0, noise_std: float = 0.0, max_points: int | None = 4000) -> None:
         weights = weights if weights is not None else os.environ.get(WEIGHTS_ENV) or None
         self.weights = Path(weights) if weights is not None else None
         if self.weights is not None:
@@ -151,13 +150,12 @@ class VgnGenerator:
             raise GpaynError(f"unknown centre mode {center!r}; valid choices: footprint, median")
         self.center, self.center_z_offset = center, center_z_offset
         self.noise_std, self.max_points = noise_std, max_points
-        self.rng = np.random.default_rng(seed)
 
     def propose(self, scene: GraspScene) -> GraspProposal:
         with Timer() as t:
             try:
                 points = scene_cloud(scene, self.name, noise_std=self.noise_std, max_points=self.max_points,
-                                     rng=self.rng)
+                                     rng=scene.rng)
             except EmptyPointCloud as exc:
                 raise NoGraspFound(f"{self.name}: {exc}") from exc
             center = object_center(points, self.center) + np.array([0.0, 0.0, self.center_z_offset])

@@ -391,24 +391,23 @@ def scene_cloud(scene: GraspScene, who: str, *, noise_std: float = 0.0, max_poin
 class SuperquadricGenerator:
     """Perception-based generator: depth cloud -> superquadric -> best reachable analytic hand pose.
 
-    ``noise_std`` [m] and ``max_points`` degrade/downsample the cloud (see ``object_point_cloud``); ``seed`` seeds
-    the generator's own sampling, so it does not draw from (and shift) the environment's random stream.
+    ``noise_std`` [m] and ``max_points`` degrade/downsample the cloud (see ``object_point_cloud``); the sampling uses
+    ``scene.rng``, a stream the env derives from each episode's seed.
     """
 
     name = "superquadric"
 
     def __init__(self, *, noise_std: float = 0.0, max_points: int | None = None,
-                 settings: FitSettings | None = None, table_z: float = C.TABLE_TOP_Z, seed: int = 0) -> None:
+                 settings: FitSettings | None = None, table_z: float = C.TABLE_TOP_Z) -> None:
         self.noise_std, self.max_points, self.table_z = noise_std, max_points, table_z
         self.settings = settings or FitSettings()
-        self.rng = np.random.default_rng(seed)
 
     def propose(self, scene: GraspScene) -> GraspProposal:
         with Timer() as t:
             try:
                 points = scene_cloud(scene, self.name, noise_std=self.noise_std, max_points=self.max_points,
-                                     rng=self.rng)
-                sq = fit_superquadric(points, table_z=self.table_z, settings=self.settings, rng=self.rng)
+                                     rng=scene.rng)
+                sq = fit_superquadric(points, table_z=self.table_z, settings=self.settings, rng=scene.rng)
             except EmptyPointCloud as exc:
                 raise NoGraspFound(f"{self.name}: {exc}") from exc
             candidates = grasp_candidates(sq, self.table_z)

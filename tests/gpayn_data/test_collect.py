@@ -193,3 +193,15 @@ def test_repair_drops_only_the_unfinalized_segment(tmp_path: Path) -> None:
     ds = LeRobotDataset("local/test", root=root)
     assert ds.num_episodes == 2 and len(ds) == ds.num_frames == len(ds.hf_dataset)
     assert json.loads((root / "meta/stats.json").read_text())[F.STATE]["count"][0] == ds.num_frames
+
+
+def test_superquadric_episodes_depend_only_on_their_seed() -> None:
+    """An env's k-th reset must not depend on the episodes it ran before (workers and resumes rely on it)."""
+    from envs import ICubGraspEnv
+
+    a, b = ICubGraspEnv(grasp_generator="superquadric"), ICubGraspEnv(grasp_generator="superquadric")
+    a.reset(seed=5)
+    _, info_a = a.reset(seed=7)
+    _, info_b = b.reset(seed=7)
+    np.testing.assert_array_equal(info_a["grasp_position"], info_b["grasp_position"])
+    np.testing.assert_array_equal(info_a["object_center"], info_b["object_center"])
