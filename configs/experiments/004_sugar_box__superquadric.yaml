@@ -25,7 +25,7 @@ budgets:
     parallel_methods: 2
     train:
       obs: state
-      steps: 60000
+      steps: 100000
       eval_every: 10000
       eval_episodes: 10
       device: cpu
