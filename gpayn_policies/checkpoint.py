@@ -115,13 +115,34 @@ def _norm(v: object) -> object:
     return list(v) if isinstance(v, (list, tuple)) else v
 
 
-def from_pretrained(path: str | Path, *, device: str | torch.device = "cpu",
-                    expect: dict | None = None) -> tuple[SACAgent, dict]:
-    """Load a checkpoint folder (or ``hub:ns/name[@rev]`` after ``pull``) strictly; returns (agent, config).
+def resolve(spec: str | Path, hub_dir: str | Path | None = None) -> Path:
+    """A checkpoint folder, a training output folder (its ``checkpoints/last``), or ``hub:ns/name[@rev]`` (pulled
+    from the local hub into ``outputs/hub/<ns>/<name>@<rev>`` once)."""
+    text = str(spec)
+    if text.startswith("hub:"):
+        from gpayn_data import hub
+
+        repo, rev = hub.resolve(text.removeprefix("hub:"))
+        rev = rev or "latest"
+        if rev == "latest":
+            rev = hub.list_revisions(repo, repo_type="model", hub=hub_dir)[-1].name
+        dest = Path("outputs/hub") / f"{repo}@{rev}"
+        if not (dest / "config.json").is_file():
+            hub.pull(repo, revision=rev, dest=dest, repo_type="model", hub=hub_dir)
+        return dest
+    path = Path(text)
+    if (path / "checkpoints" / "last").exists():
+        path = (path / "checkpoints" / "last").resolve()
+    return path
+
+
+def from_pretrained(path: str | Path, *, device: str | torch.device = "cpu", expect: dict | None = None,
+                    hub_dir: str | Path | None = None) -> tuple[SACAgent, dict]:
+    """Load a checkpoint (folder, run folder or ``hub:ns/name[@rev]``) strictly; returns (agent, config).
 
     ``expect`` may pin ``obs_dim``, ``action_dim``, ``obs_mode`` or ``hidden_sizes``: any difference is refused.
     """
-    path = Path(path)
+    path = resolve(path, hub_dir)
     cfg_path, weights = path / "config.json", path / "model.safetensors"
     if not cfg_path.is_file() or not weights.is_file():
         raise CheckpointError(f"{path} is not a checkpoint folder (needs config.json and model.safetensors)")

@@ -16,22 +16,6 @@ from pathlib import Path
 from envs.errors import GpaynError
 
 
-def resolve_checkpoint(spec: str) -> Path:
-    if spec.startswith("hub:"):
-        from gpayn_data import hub
-
-        repo, rev = hub.resolve(spec.removeprefix("hub:"))
-        rev = rev or "latest"
-        dest = Path("outputs/hub") / f"{repo}@{rev}"
-        if not (dest / "config.json").is_file():
-            hub.pull(repo, revision=rev, dest=dest, repo_type="model")
-        return dest
-    path = Path(spec)
-    if (path / "checkpoints" / "last").exists():
-        path = (path / "checkpoints" / "last").resolve()
-    return path
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m gpayn_policies.evaluate", description=__doc__.splitlines()[0])
     ap.add_argument("checkpoint")
@@ -43,12 +27,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if a.episodes < 1:
             raise GpaynError(f"--episodes must be >= 1, got {a.episodes}")
-        from gpayn_policies.checkpoint import from_pretrained
+        from gpayn_policies.checkpoint import from_pretrained, resolve
         from gpayn_policies.evaluation import EVAL_SEED_BASE, evaluate_policy
         from gpayn_policies.train_config import TrainConfig
         from gpayn_policies.trainer import make_env
 
-        path = resolve_checkpoint(a.checkpoint)
+        path = resolve(a.checkpoint)
         agent, config = from_pretrained(path)
         tc = json.loads((path / "train_config.json").read_text()) if (path / "train_config.json").is_file() else {}
         cfg = TrainConfig.from_dict({**tc, "resume": False}) if tc else None

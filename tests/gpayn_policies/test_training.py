@@ -127,3 +127,21 @@ def test_evaluate_cli(demos: Path, tmp_path: Path, capsys) -> None:
     assert summary["episodes"] == 2 and 0.0 <= summary["success_rate"] <= 1.0
     assert (tmp_path / "ev" / "episode_strip.png").is_file()
     assert evaluate_main([str(tmp_path / "nothing")]) == 2
+
+
+def test_checkpoint_push_pull_through_the_hub(tmp_path: Path, monkeypatch) -> None:
+    from gpayn_data import hub
+    from gpayn_policies.agent import SACAgent
+    from gpayn_policies.config import SACConfig
+
+    monkeypatch.chdir(tmp_path)
+    hub_dir = tmp_path / "hub"
+    agents = [SACAgent(23, 15, SACConfig(hidden_sizes=(16, 16)), seed=s) for s in (1, 2)]
+    for i, agent in enumerate(agents):
+        path = save_pretrained(agent, tmp_path / f"ckpt{i}", obs_mode="state", obs_names=["s"] * 23)
+        assert hub.push(path, "local/policy", repo_type="model", hub=hub_dir) == f"v{i + 1}"
+    obs = torch.randn(8, 23)
+    for rev, agent in zip(("v1", "latest"), agents, strict=True):
+        loaded, _ = from_pretrained(f"hub:local/policy@{rev}" if rev != "latest" else "hub:local/policy",
+                                    hub_dir=hub_dir)
+        torch.testing.assert_close(loaded.act(obs, deterministic=True), agent.act(obs, deterministic=True))
