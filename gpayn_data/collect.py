@@ -165,29 +165,13 @@ def run(cfg: CollectConfig) -> int:
 
 
 def _collect_sequential(cfg, feats, create, rows, collection, progress):  # noqa: ANN001, ANN202
-    from envs.demonstrator import ScriptedDemonstrator
     from gpayn_data.metadata import start_run, write_collection
-    from gpayn_data.recorder import make_env, record_episode
-    from gpayn_data.writer import EpisodeWriter, GracefulStop
+    from gpayn_data.writer import EpisodeWriter, record_into
 
     writer = EpisodeWriter(cfg.repo_id, cfg.root, feats, create=create, checkpoint_every=cfg.checkpoint_every,
                            rows=rows)
     write_collection(cfg.root, start_run(collection, cfg.dataset_config(), writer.num_episodes))
-    envs: dict = {}
-    demo = ScriptedDemonstrator()
-    try:
-        with GracefulStop() as stop:
-            for k in range(writer.num_episodes, cfg.episodes):
-                obj = cfg.object_of(k)
-                if obj not in envs:
-                    envs[obj] = make_env(obj, cfg.generator, images=cfg.images, clip=cfg.clip)
-                record = record_episode(envs[obj], demo, cfg.seed_of(k))
-                writer.add(record, stop)
-                progress.update(record.row)
-    finally:
-        writer.close()
-        for env in envs.values():
-            env.close()
+    record_into(writer, cfg, range(writer.num_episodes, cfg.episodes), progress.update)
     return writer.rows
 
 

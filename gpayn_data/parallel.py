@@ -23,11 +23,9 @@ PLAN_FILE = "plan.json"
 
 
 def _worker(cfg_dict: dict, shard_root: str, start: int, end: int, feats: dict, q: mp.Queue) -> None:
-    from envs.demonstrator import ScriptedDemonstrator
     from gpayn_data.collect import CollectConfig
     from gpayn_data.metadata import episodes
-    from gpayn_data.recorder import make_env, record_episode
-    from gpayn_data.writer import EpisodeWriter, GracefulStop, Interrupted
+    from gpayn_data.writer import EpisodeWriter, Interrupted, record_into
 
     cfg = CollectConfig(**cfg_dict)
     root = Path(shard_root)
@@ -35,21 +33,8 @@ def _worker(cfg_dict: dict, shard_root: str, start: int, end: int, feats: dict, 
     rows = episodes(root=root).to_dict("records") if exists else []
     writer = EpisodeWriter(f"local/{root.name}", root, feats, create=not exists,
                            checkpoint_every=cfg.checkpoint_every, rows=rows)
-    envs: dict = {}
-    demo = ScriptedDemonstrator()
-    try:
-        with GracefulStop() as stop:
-            for k in range(start + writer.num_episodes, end):
-                obj = cfg.object_of(k)
-                if obj not in envs:
-                    envs[obj] = make_env(obj, cfg.generator, images=cfg.images, clip=cfg.clip)
-                record = record_episode(envs[obj], demo, cfg.seed_of(k))
-                writer.add(record, stop)
-                q.put(record.row)
-    except Interrupted:
-        pass
-    finally:
-        writer.close()
+    with contextlib.suppress(Interrupted):
+        record_into(writer, cfg, range(start + writer.num_episodes, end), q.put)
 
 
 def _plan(done: int, target: int, workers: int) -> list[tuple[int, int]]:

@@ -165,6 +165,31 @@ class EpisodeWriter:
         self.checkpoint()
 
 
+def record_into(writer: EpisodeWriter, cfg, episodes: range, on_episode) -> None:  # noqa: ANN001
+    """Record episodes ``k in episodes`` (object ``cfg.object_of(k)``, seed ``cfg.seed_of(k)``) into ``writer``.
+
+    SIGINT/SIGTERM raise ``Interrupted`` between episodes (never inside a write); the writer is closed either way.
+    """
+    from envs.demonstrator import ScriptedDemonstrator
+    from gpayn_data.recorder import make_env, record_episode
+
+    envs: dict = {}
+    demo = ScriptedDemonstrator()
+    try:
+        with GracefulStop() as stop:
+            for k in episodes:
+                obj = cfg.object_of(k)
+                if obj not in envs:
+                    envs[obj] = make_env(obj, cfg.generator, images=cfg.images, clip=cfg.clip)
+                record = record_episode(envs[obj], demo, cfg.seed_of(k))
+                writer.add(record, stop)
+                on_episode(record.row)
+    finally:
+        writer.close()
+        for env in envs.values():
+            env.close()
+
+
 def _parquet_ok(path: Path) -> bool:
     try:
         pq.ParquetFile(path)

@@ -96,6 +96,22 @@ def is_reachable(scene: GraspScene, position: np.ndarray, rotation: np.ndarray) 
     return result.success and result.orientation_error < np.deg2rad(30)
 
 
+PREGRASP_CHECK_DISTANCE = 0.10
+"""The env's reset IK targets the pre-grasp this far out [m]; a candidate needs it and the grasp reachable."""
+
+
+def first_reachable(scene: GraspScene, candidates: list, center: np.ndarray, generator: str):  # noqa: ANN201
+    """The best-scored candidate (objects with ``position``, ``rotation``, ``score``) whose 10 cm pre-grasp and
+    grasp poses both pass the IK check, with the number checked; (None, n) when none does."""
+    for checked, cand in enumerate(candidates, start=1):
+        proposal = GraspProposal(position=cand.position, rotation=cand.rotation, object_center=center,
+                                 score=cand.score, generator=generator)
+        if (is_reachable(scene, proposal.pregrasp_position(PREGRASP_CHECK_DISTANCE), cand.rotation)
+                and is_reachable(scene, cand.position, cand.rotation)):
+            return cand, checked
+    return None, len(candidates)
+
+
 class Timer:
     def __enter__(self) -> Timer:
         self.start = time.perf_counter()

@@ -36,10 +36,9 @@ import numpy as np
 
 from envs import constants as C
 from envs.errors import GpaynError
-from envs.grasping.base import GraspProposal, GraspScene, NoGraspFound, Timer, is_reachable
+from envs.grasping.base import GraspProposal, GraspScene, NoGraspFound, Timer, first_reachable
 from envs.grasping.superquadric import (
     MAX_GRASP_WIDTH,
-    PREGRASP_CHECK_DISTANCE,
     RESTING_TOLERANCE,
     footprint_rectangle,
     scene_cloud,
@@ -160,15 +159,7 @@ class VgnGenerator:
                 raise NoGraspFound(f"{self.name}: {exc}") from exc
             center = object_center(points, self.center) + np.array([0.0, 0.0, self.center_z_offset])
             candidates = pinch_candidates(points, center)
-            chosen, checked = None, 0
-            for cand in candidates:
-                checked += 1
-                proposal = GraspProposal(position=cand.position, rotation=cand.rotation, object_center=center,
-                                         score=cand.score, generator=self.name)
-                if (is_reachable(scene, proposal.pregrasp_position(PREGRASP_CHECK_DISTANCE), cand.rotation)
-                        and is_reachable(scene, cand.position, cand.rotation)):
-                    chosen = cand
-                    break
+            chosen, checked = first_reachable(scene, candidates, center, self.name)
         if chosen is None:
             raise NoGraspFound(f"{self.name}: none of {len(candidates)} top-down pinches on {scene.object.name} "
                                f"(centre {center.round(3).tolist()}) is reachable")

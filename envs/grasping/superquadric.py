@@ -30,7 +30,7 @@ from scipy.spatial.transform import Rotation
 
 from envs import constants as C
 from envs.errors import GpaynError
-from envs.grasping.base import GraspProposal, GraspScene, NoGraspFound, Timer, is_reachable
+from envs.grasping.base import GraspProposal, GraspScene, NoGraspFound, Timer, first_reachable
 from envs.grasping.true_pose import PALM_ABOVE_TOP, THUMB_BEHIND_EEF, THUMB_CLEARANCE
 from envs.perception.pointcloud import EmptyPointCloud, object_point_cloud
 
@@ -307,8 +307,6 @@ LATERAL_PALM_GAP = PALM_ABOVE_TOP
 """Gap between the palm and the side face at a lateral grasp [m], as above the top face for top-down ones."""
 LATERAL_MIN_HEIGHT = 0.04
 """Lowest eef height above the table for lateral grasps [m]: the hand's little-finger side hangs below it."""
-PREGRASP_CHECK_DISTANCE = 0.10
-"""The env's IK target at reset is the pre-grasp this far out [m]; both it and the grasp must be reachable."""
 
 _UP = np.array([0.0, 0.0, 1.0])
 
@@ -411,15 +409,7 @@ class SuperquadricGenerator:
             except EmptyPointCloud as exc:
                 raise NoGraspFound(f"{self.name}: {exc}") from exc
             candidates = grasp_candidates(sq, self.table_z)
-            chosen, checked = None, 0
-            for cand in candidates:
-                checked += 1
-                proposal = GraspProposal(position=cand.position, rotation=cand.rotation, object_center=sq.center,
-                                         score=cand.score, generator=self.name)
-                if (is_reachable(scene, proposal.pregrasp_position(PREGRASP_CHECK_DISTANCE), cand.rotation)
-                        and is_reachable(scene, cand.position, cand.rotation)):
-                    chosen = cand
-                    break
+            chosen, checked = first_reachable(scene, candidates, sq.center, self.name)
         if chosen is None:
             raise NoGraspFound(f"{self.name}: none of {len(candidates)} candidates on the superquadric of "
                                f"{scene.object.name} (centre {sq.center.round(3).tolist()}) is reachable")
