@@ -163,6 +163,13 @@ class Trainer:
         plots.learning_curve(self.history, self.out / CURVE_PNG, title=_title(self.cfg))
 
 
+def _causes(outcomes: list[dict]) -> str:
+    """How the evaluation episodes ended, e.g. "ik_failure:7 success:3"."""
+    from collections import Counter
+
+    return " ".join(f"{k}:{v}" for k, v in sorted(Counter(str(o["cause"]) for o in outcomes).items()))
+
+
 def _title(cfg: TrainConfig) -> str:
     budget = {"cpu": "CPU budget (reduced)", "paper": "paper budget", "custom": "custom budget"}[cfg.budget]
     return f"{cfg.method} on {cfg.object} / {cfg.generator}, {cfg.obs} obs, {budget}"
@@ -240,6 +247,7 @@ def train(cfg: TrainConfig) -> Path:
                        "ci_low": ev.ci_low, "ci_high": ev.ci_high, "mean_length": ev.mean_length,
                        "mean_steps_to_success": ev.mean_steps_to_success, "eval_return": ev.mean_return,
                        "train_episodes": episodes, "train_success": successes / max(episodes, 1),
+                       "eval_causes": _causes(ev.outcomes),
                        "steps_per_s": sps, "wall_s": time.perf_counter() - t0, "alpha": t.agent.alpha,
                        **{k: float(v) for k, v in dict(metrics).items()}}
                 t.record(row)
