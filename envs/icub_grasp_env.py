@@ -92,10 +92,13 @@ class ICubGraspEnv(gym.Env):
         self._obj_vadr = m.joint(f"{self.object.name}_joint").dofadr[0]
         self._obj_body = m.body(self.object.name).id
         self._site = m.site(C.EEF_SITE).id
-        self._finger_of_geom = np.full(m.ngeom, -1, dtype=np.int64)
-        for i, g in enumerate(C.FINGERTIP_GEOMS):
-            self._finger_of_geom[m.geom(g).id] = i
         self._is_object_geom = m.geom_bodyid == self._obj_body
+        # finger index of a (fingertip, object geom) contact pair in either order, -1 for any other pair
+        self._pair_finger = np.full((m.ngeom, m.ngeom), -1, dtype=np.int64)
+        for i, g in enumerate(C.FINGERTIP_GEOMS):
+            tip = m.geom(g).id
+            self._pair_finger[tip, self._is_object_geom] = i
+            self._pair_finger[self._is_object_geom, tip] = i
         self._init_qpos = self._initial_qpos()
         self._init_ctrl = np.zeros(m.nu)
         for name, value in C.INITIAL_QPOS.items():
@@ -148,13 +151,10 @@ class ICubGraspEnv(gym.Env):
     def touch(self) -> np.ndarray:
         """Binary fingertip-object contact per finger (thumb, index, middle, ring, little)."""
         out = np.zeros(len(C.FINGERS), dtype=np.float32)
-        ncon = self.data.ncon
-        if ncon:
-            g = self.data.contact.geom[:ncon]
-            for a, b in ((0, 1), (1, 0)):
-                f = self._finger_of_geom[g[:, a]]
-                hit = (f >= 0) & self._is_object_geom[g[:, b]]
-                out[f[hit]] = 1.0
+        if self.data.ncon:
+            g = self.data.contact.geom
+            f = self._pair_finger[g[:, 0], g[:, 1]]
+            out[f[f >= 0]] = 1.0
         return out
 
     def _hand_axis_distance(self) -> float:
@@ -175,8 +175,8 @@ class ICubGraspEnv(gym.Env):
             ik_failed = not res.success
             if not ik_failed:
                 self.data.ctrl[self._ik_act] = res.qpos
-        current = self.data.actuator_length[self._hand_act]
-        self.data.ctrl[self._hand_act] = np.clip(current + delta[6:], self._hand_lo, self._hand_hi)
+        target = self.data.actuator_length[self._hand_act] + delta[6:]
+        self.data.ctrl[self._hand_act] = np.minimum(np.maximum(target, self._hand_lo), self._hand_hi)
         self._prev_object_z = self.data.qpos[self._obj_qadr + 2]
         mujoco.mj_step(self.model, self.data, nstep=C.N_SUBSTEPS)
         return ik_failed

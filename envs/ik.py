@@ -129,13 +129,13 @@ class ArmIK:
             J = self._jac
             J[3:] *= w
             err[3:] *= w
-            dq = J.T @ np.linalg.solve(J @ J.T + self._dls_eye, err)
+            dq = J.T @ self._dls_solve(J, err)
             # Joints that would cross a limit are frozen and the step re-solved with the others (one active-set
             # pass), so the remaining joints take over the motion instead of the error piling up.
             blocked = ((q + dq < self._q_lo) & (dq < 0)) | ((q + dq > self._q_hi) & (dq > 0))
             if blocked.any():
                 J[:, blocked] = 0.0
-                dq = J.T @ np.linalg.solve(J @ J.T + self._dls_eye, err)
+                dq = J.T @ self._dls_solve(J, err)
             q += dq
             np.clip(q, self._q_lo, self._q_hi, out=q)
             data.qpos[:] = q
@@ -148,6 +148,14 @@ class ArmIK:
             self.posture.set_target(q)
             return self._iterate(pos, rot, self.reset_iterations // 10, [self.task, self.posture])
         return IKResult(q.copy(), pos_err, float(np.sqrt(err[3:] @ err[3:])), pos_err < C.IK_FAILURE_RESIDUAL, it)
+
+    def _dls_solve(self, J: np.ndarray, err: np.ndarray) -> np.ndarray:
+        """(J J^T + lambda I)^-1 err by MuJoCo's Cholesky routines (a 6x6 system; numpy's solve costs ~10x more)."""
+        A = J @ J.T + self._dls_eye
+        mujoco.mju_cholFactor(A, 0.0)
+        out = np.empty(6)
+        mujoco.mju_cholSolve(out, A, err)
+        return out
 
     def _pose_error(self, pos: np.ndarray, rot: np.ndarray, data: mujoco.MjData) -> np.ndarray:
         """[target - position, rotation vector of R_target R^T] in the world frame."""
