@@ -130,6 +130,7 @@ def train_sac(
     if cfg.uses_demos != (demos is not None):
         need = "needs demonstrations (demos=...)" if cfg.uses_demos else "uses no demonstrations; pass demos=None"
         raise PolicyConfigError(f"method {cfg.method!r} {need}")
+    torch.set_flush_denormal(True)  # denormal weights make CPU matmuls ~20x slower
     start_time = time.perf_counter()
     with _open_envs(env, eval_env) as (train_env, eval_env):
         obs_dim, action_dim = _box_dims(train_env)

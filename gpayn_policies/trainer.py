@@ -194,6 +194,8 @@ def train(cfg: TrainConfig) -> Path:
     """Run (or resume) a training run; returns the final checkpoint folder."""
     from gpayn_policies.errors import NonFiniteLossError
 
+    # Denormal floats (AWAC's weight decay drives unused weights towards 0) make CPU matmuls ~20x slower.
+    torch.set_flush_denormal(True)
     t = Trainer(cfg)
     t.out.mkdir(parents=True, exist_ok=True)
     (t.out / "train_config.json").write_text(json.dumps(cfg.to_dict(), indent=2))
@@ -205,6 +207,10 @@ def train(cfg: TrainConfig) -> Path:
         if cfg.method == "awac":
             for _ in tqdm(range(cfg.sac.awac_offline_steps), desc="awac offline", unit="upd", dynamic_ncols=True):
                 t.update()
+    last = t.out / "checkpoints" / "last"
+    if resumed and t.step >= cfg.steps:
+        log.warning("%s already reached %d steps; nothing to train", t.out, t.step)
+        return last.resolve()
     envs = _vector_env(cfg)
     eval_env = make_env(cfg)
     every, n_updates = cfg.sac.update_schedule
