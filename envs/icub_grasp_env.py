@@ -24,7 +24,7 @@ from envs.grasping import GraspProposal, GraspScene, NoGraspFound, make_generato
 from envs.ik import ArmIK
 from envs.objects import get_object
 from envs.perception.camera import HeadCamera
-from envs.reward import StepOutcome, shaped_reward, step_outcome
+from envs.reward import StepOutcome, is_goal, shaped_reward, step_outcome
 from envs.robot.hand import HAND_ACTUATOR_SPECS, hand_joint_qpos
 from envs.rotations import matrix_to_quat, matrix_to_ypr, yaw_matrix, ypr_to_matrix
 from envs.scene import build_scene
@@ -194,11 +194,11 @@ class ICubGraspEnv(gym.Env):
     def _outcome(self, ik_failed: bool) -> tuple[StepOutcome, np.ndarray]:
         touch, n, prev_n, dist, prev_dist = self._update_contacts()
         z = float(self.data.qpos[self._obj_qadr + 2])
-        goal = z > self._lift_target_z
+        goal = is_goal(z, self._lift_target_z, n)
         shaped = shaped_reward(n_contacts=n, prev_n_contacts=prev_n, dz=z - self._prev_object_z,
                                touched_2_before=self._touched_2, dist=dist, prev_dist=prev_dist, goal=goal)
         out = step_outcome(steps=self.steps, object_z=z, lift_target_z=self._lift_target_z, ik_failed=ik_failed,
-                           max_steps=self.config.max_episode_steps, shaped=shaped)
+                           max_steps=self.config.max_episode_steps, shaped=shaped, n_contacts=n)
         return out, touch
 
     # --- observation -----------------------------------------------------------------------------------------------

@@ -50,8 +50,18 @@ def shaped_reward(*, n_contacts: int, prev_n_contacts: int, dz: float, touched_2
     return reward
 
 
+MIN_CONTACTS_FOR_SUCCESS = 2
+"""Fingertips that must touch the object when it crosses the lift height for the lift to count as a grasp."""
+
+
+def is_goal(object_z: float, lift_target_z: float, n_contacts: int) -> bool:
+    """Lifted 10 cm *while held*: the reference tested the height only, but in this simulation a policy can flick
+    the object up without grasping it (SAC found that within 1e5 steps), so >= 2 fingertip contacts are required."""
+    return object_z > lift_target_z and n_contacts >= MIN_CONTACTS_FOR_SUCCESS
+
+
 def step_outcome(*, steps: int, object_z: float, lift_target_z: float, ik_failed: bool, max_steps: int,
-                 shaped: float) -> StepOutcome:
+                 shaped: float, n_contacts: int = MIN_CONTACTS_FOR_SUCCESS) -> StepOutcome:
     """Apply the reference's evaluation order: timeout, moved object, then the shaped reward with goal/IK ends.
 
     Timeouts are reported as ``truncated`` (the reference stored them as terminals; we fix that knowingly).
@@ -62,7 +72,7 @@ def step_outcome(*, steps: int, object_z: float, lift_target_z: float, ik_failed
     if object_z < C.MOVED_OBJECT_HEIGHT:
         cause = "fell" if object_z < C.FALLEN_OBJECT_HEIGHT else "moved_object"
         return StepOutcome(-1.0, True, False, cause)
-    if object_z > lift_target_z:
+    if is_goal(object_z, lift_target_z, n_contacts):
         return StepOutcome(shaped, True, False, "success")
     if ik_failed:
         return StepOutcome(shaped, True, False, "ik_failure")

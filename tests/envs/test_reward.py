@@ -45,8 +45,11 @@ def test_terminations_in_reference_order() -> None:
     kw = dict(lift_target_z=1.1, max_steps=2000, shaped=0.5)
     out = step_outcome(steps=10, object_z=1.0, ik_failed=False, **kw)
     assert (out.reward, out.terminated, out.truncated, out.cause) == (0.5, False, False, None)
-    out = step_outcome(steps=10, object_z=1.11, ik_failed=False, **kw)
+    out = step_outcome(steps=10, object_z=1.11, ik_failed=False, n_contacts=2, **kw)
     assert out.terminated and not out.truncated and out.is_success and out.reward == 0.5
+    # Above the lift height without a grasp (a flicked object) is not a success.
+    out = step_outcome(steps=10, object_z=1.11, ik_failed=False, n_contacts=1, **kw)
+    assert not out.terminated and out.cause is None
     out = step_outcome(steps=10, object_z=C.MOVED_OBJECT_HEIGHT - 0.01, ik_failed=False, **kw)
     assert out.terminated and out.cause == "moved_object" and out.reward == -1.0
     out = step_outcome(steps=10, object_z=0.5, ik_failed=False, **kw)
