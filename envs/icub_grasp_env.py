@@ -32,6 +32,8 @@ from envs.scene import build_scene
 log = logging.getLogger(__name__)
 
 _MINJERK_STEPS, _MINJERK_HORIZON = 50, 40
+_BADQACC, _BADQVEL, _BADQPOS = (int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADQVEL),
+                                int(mujoco.mjtWarning.mjWARN_BADQPOS))
 _PREAPPROACH_STEPS = 50
 _SETTLE_SUBSTEPS = 20
 
@@ -178,8 +180,15 @@ class ICubGraspEnv(gym.Env):
         target = self.data.actuator_length[self._hand_act] + delta[6:]
         self.data.ctrl[self._hand_act] = np.minimum(np.maximum(target, self._hand_lo), self._hand_hi)
         self._prev_object_z = self.data.qpos[self._obj_qadr + 2]
+        before = self._instability_count()
         mujoco.mj_step(self.model, self.data, nstep=C.N_SUBSTEPS)
+        # MuJoCo resets the whole state when the simulation diverges; such a step must not count as an outcome.
+        self._unstable = self._instability_count() != before
         return ik_failed
+
+    def _instability_count(self) -> int:
+        w = self.data.warning
+        return int(w[_BADQACC].number + w[_BADQVEL].number + w[_BADQPOS].number)
 
     def _update_contacts(self) -> tuple[np.ndarray, int, int, float, float]:
         touch = self.touch()
@@ -193,6 +202,9 @@ class ICubGraspEnv(gym.Env):
 
     def _outcome(self, ik_failed: bool) -> tuple[StepOutcome, np.ndarray]:
         touch, n, prev_n, dist, prev_dist = self._update_contacts()
+        if self._unstable:
+            log.warning("simulation diverged (MuJoCo reset its state); episode truncated with cause sim_unstable")
+            return StepOutcome(0.0, False, True, "sim_unstable"), touch
         z = float(self.data.qpos[self._obj_qadr + 2])
         goal = is_goal(z, self._lift_target_z, n)
         shaped = shaped_reward(n_contacts=n, prev_n_contacts=prev_n, dz=z - self._prev_object_z,
@@ -295,7 +307,7 @@ class ICubGraspEnv(gym.Env):
         for _ in range(_PREAPPROACH_STEPS):
             ik_failed = self._apply(delta)
             self._update_contacts()
-            if ik_failed or self.object_pos[2] < C.MOVED_OBJECT_HEIGHT:
+            if ik_failed or self._unstable or self.object_pos[2] < C.MOVED_OBJECT_HEIGHT:
                 return False
         return True
 

@@ -24,7 +24,8 @@ class StepOutcome:
         return self.cause == "success"
 
 
-CAUSES = ("success", "moved_object", "fell", "ik_failure", "timeout")
+CAUSES = ("success", "moved_object", "fell", "ik_failure", "timeout", "sim_unstable")
+"""``sim_unstable``: MuJoCo diverged and reset its state; the episode is truncated without reward."""
 
 
 def shaped_reward(*, n_contacts: int, prev_n_contacts: int, dz: float, touched_2_before: bool, dist: float,

@@ -154,8 +154,8 @@ def main(argv: list[str] | None = None) -> int:
             (out / "cards" / f"{m}.md").write_text(card.read_text())
     from gpayn_policies.plots import comparison
 
-    label = "CPU budget (reduced: state obs, 2x256, short runs)" if a.budget == "cpu" else "paper budget"
-    comparison(curves, demo_rate, out / "comparison.png", f"{a.object} / {a.generator} — {label}")
+    label = "CPU budget (reduced: state obs, 2x256 nets, short runs)" if a.budget == "cpu" else "paper budget"
+    comparison(curves, demo_rate, out / "comparison.png", f"{a.object} / {a.generator}\n{label}, seed {seed}")
     wall = time.time() - t0
     table = results_table(curves, demo_rate, demo_len, a.budget)
     cmdline = "python -m gpayn_policies.experiment " + " ".join(argv if argv is not None else sys.argv[1:])

@@ -33,13 +33,17 @@ def learning_curve(history: list[dict], path: Path, title: str) -> None:
 
 def comparison(curves: dict[str, list[dict]], demo_success: float | None, path: Path, title: str) -> None:
     """Fig.-5-style plot: success rate vs env steps per method, the demo pipeline as a horizontal line."""
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = plt.subplots(figsize=(8, 5))
+    markers = "osD^vP"
     for i, (name, hist) in enumerate(curves.items()):
         if hist:
-            ax.plot([h["step"] for h in hist], [h["success_rate"] for h in hist], "o-", color=f"C{i}", label=name)
+            # distinct markers, shrinking sizes and line widths keep methods with identical values visible
+            ax.plot([h["step"] for h in hist], [h["success_rate"] for h in hist], marker=markers[i % len(markers)],
+                    ms=11 - 2 * i, lw=3.5 - 0.7 * i, color=f"C{i}", label=name, alpha=0.85)
     if demo_success is not None:
         ax.axhline(demo_success, color="k", ls="--", label=f"demo pipeline ({demo_success:.2f})")
-    ax.set(xlabel="environment steps", ylabel="success rate", ylim=(-0.02, 1.02), title=title)
+    ax.set(xlabel="environment steps", ylabel="success rate (deterministic eval)", ylim=(-0.02, 1.05))
+    ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()

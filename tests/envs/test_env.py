@@ -88,3 +88,11 @@ def test_closing_the_hand_touches_each_proxy_with_two_fingertips(name: str) -> N
         assert not (terminated or truncated), info
     assert obs["touch"].sum() >= 2, obs["touch"]
     env.close()
+
+
+def test_diverged_simulation_truncates_the_episode(sugar_env) -> None:
+    sugar_env.reset(seed=0)
+    sugar_env.data.qvel[sugar_env._obj_vadr:sugar_env._obj_vadr + 6] = 1e30  # MuJoCo will reset its state
+    _, reward, terminated, truncated, info = sugar_env.step(np.zeros(15, np.float32))
+    assert (reward, terminated, truncated, info["cause"], info["is_success"]) == (0.0, False, True, "sim_unstable",
+                                                                                   False)
