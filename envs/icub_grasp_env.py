@@ -32,8 +32,8 @@ from envs.scene import build_scene
 log = logging.getLogger(__name__)
 
 _MINJERK_STEPS, _MINJERK_HORIZON = 50, 40
-_BADQACC, _BADQVEL, _BADQPOS = (int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADQVEL),
-                                int(mujoco.mjtWarning.mjWARN_BADQPOS))
+_INSTABILITY_WARNINGS = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
+                                           mujoco.mjtWarning.mjWARN_BADQPOS)]
 _PREAPPROACH_STEPS = 50
 _SETTLE_SUBSTEPS = 20
 
@@ -187,8 +187,7 @@ class ICubGraspEnv(gym.Env):
         return ik_failed
 
     def _instability_count(self) -> int:
-        w = self.data.warning
-        return int(w[_BADQACC].number + w[_BADQVEL].number + w[_BADQPOS].number)
+        return int(self.data.warning.number[_INSTABILITY_WARNINGS].sum())
 
     def _update_contacts(self) -> tuple[np.ndarray, int, int, float, float]:
         touch = self.touch()
@@ -319,7 +318,7 @@ class ICubGraspEnv(gym.Env):
         self.steps += 1
         out, touch = self._outcome(ik_failed)
         info = {"cause": out.cause, "is_success": out.is_success, "n_contacts": self._n_contacts,
-                "object_z": float(self.object_pos[2])}
+                "object_z": float(self.data.qpos[self._obj_qadr + 2])}
         return self._observation(touch), out.reward, out.terminated, out.truncated, info
 
     def _render_depth(self) -> tuple[np.ndarray, np.ndarray]:
