@@ -26,6 +26,8 @@ class EnvConfig:
     clip_weights: str | None = None
     """Local CLIP weights file; else ``GPAYN_CLIP_WEIGHTS``, else the open_clip download, else random init."""
     clip_device: str = "cpu"
+    ik_failure_reward: float = 0.0
+    """Added to the reward of a step that ends by IK failure; the paper's reward has none (0)."""
     max_reset_attempts: int = 20
     """Object poses tried at reset before giving up with an error."""
 

@@ -62,11 +62,13 @@ def is_goal(object_z: float, lift_target_z: float, n_contacts: int) -> bool:
 
 
 def step_outcome(*, steps: int, object_z: float, lift_target_z: float, ik_failed: bool, max_steps: int,
-                 shaped: float, n_contacts: int = MIN_CONTACTS_FOR_SUCCESS) -> StepOutcome:
+                 shaped: float, n_contacts: int = MIN_CONTACTS_FOR_SUCCESS,
+                 ik_failure_reward: float = 0.0) -> StepOutcome:
     """Apply the reference's evaluation order: timeout, moved object, then the shaped reward with goal/IK ends.
 
     Timeouts are reported as ``truncated`` (the reference stored them as terminals; we fix that knowingly).
-    IK failure ends the episode without a penalty, as in the reference.
+    IK failure ends the episode without a penalty by default, as in the reference; ``ik_failure_reward`` (e.g. -1)
+    adds one, since a learner can otherwise prefer ending episodes through the IK to the shaped reward's negatives.
     """
     if steps >= max_steps:
         return StepOutcome(-1.0, False, True, "timeout")
@@ -76,5 +78,5 @@ def step_outcome(*, steps: int, object_z: float, lift_target_z: float, ik_failed
     if is_goal(object_z, lift_target_z, n_contacts):
         return StepOutcome(shaped, True, False, "success")
     if ik_failed:
-        return StepOutcome(shaped, True, False, "ik_failure")
+        return StepOutcome(shaped + ik_failure_reward, True, False, "ik_failure")
     return StepOutcome(shaped, False, False, None)

@@ -20,7 +20,7 @@ FLAGS = {  # flag -> (config key, type)
     "--obs": ("obs", str), "--steps": ("steps", int), "--eval-every": ("eval_every", int),
     "--eval-episodes": ("eval_episodes", int), "--seed": ("seed", int), "--device": ("device", str),
     "--output": ("output", str), "--num-envs": ("num_envs", int), "--budget": ("budget", str),
-    "--max-episode-steps": ("max_episode_steps", int),
+    "--max-episode-steps": ("max_episode_steps", int), "--ik-failure-reward": ("ik_failure_reward", float),
 }
 SAC_FLAGS = {"--hidden": ("hidden_sizes", lambda s: tuple(int(x) for x in s.split(","))),
              "--batch-size": ("batch_size", int), "--train-freq": ("train_freq", int),

@@ -41,6 +41,8 @@ class TrainConfig:
     num_envs: int = 1
     """Parallel training environments (gymnasium vector env; > 1 uses one process per env)."""
     max_episode_steps: int = 2000
+    ik_failure_reward: float = 0.0
+    """Reward added when an episode ends by IK failure (paper: 0, no penalty)."""
     budget: Budget = "paper"
     """Label shown on plots and cards: "paper" (the paper's settings), "cpu" (reduced), or "custom"."""
     save_buffer_max_mb: float = 512.0

@@ -41,7 +41,8 @@ def make_env(cfg: TrainConfig, render: bool = False) -> gym.Env:
     from envs import ICubGraspEnv
 
     return ICubGraspEnv(object=cfg.object, grasp_generator=cfg.generator, obs_mode=cfg.obs,
-                        max_episode_steps=cfg.max_episode_steps, render_mode="rgb_array" if render else None)
+                        max_episode_steps=cfg.max_episode_steps, render_mode="rgb_array" if render else None,
+                        ik_failure_reward=cfg.ik_failure_reward)
 
 
 def _vector_env(cfg: TrainConfig) -> gym.vector.VectorEnv:

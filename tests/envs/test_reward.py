@@ -56,6 +56,8 @@ def test_terminations_in_reference_order() -> None:
     assert out.terminated and out.cause == "fell" and out.reward == -1.0
     out = step_outcome(steps=10, object_z=1.0, ik_failed=True, **kw)
     assert out.terminated and out.cause == "ik_failure" and out.reward == 0.5  # no penalty, as the reference
+    out = step_outcome(steps=10, object_z=1.0, ik_failed=True, ik_failure_reward=-1.0, **kw)
+    assert out.terminated and out.cause == "ik_failure" and out.reward == -0.5  # optional penalty
     out = step_outcome(steps=2000, object_z=1.0, ik_failed=False, **kw)
     assert out.truncated and not out.terminated and out.cause == "timeout" and out.reward == -1.0
 
