@@ -145,3 +145,12 @@ def test_checkpoint_push_pull_through_the_hub(tmp_path: Path, monkeypatch) -> No
         loaded, _ = from_pretrained(f"hub:local/policy@{rev}" if rev != "latest" else "hub:local/policy",
                                     hub_dir=hub_dir)
         torch.testing.assert_close(loaded.act(obs, deterministic=True), agent.act(obs, deterministic=True))
+
+
+def test_two_env_processes_with_auto_reset(tmp_path: Path) -> None:
+    out = tmp_path / "vec"
+    args = ["--method", "sac", "--steps", "60", "--eval-every", "60", "--output", str(out), "--num-envs", "2", *TINY]
+    args[args.index("--max-episode-steps") + 1] = "20"  # several auto-resets in each env process
+    assert train_main(args) == 0
+    row = json.loads((out / "metrics.jsonl").read_text().splitlines()[-1])
+    assert row["step"] == 60 and row["train_episodes"] >= 4
