@@ -153,4 +153,4 @@ def test_two_env_processes_with_auto_reset(tmp_path: Path) -> None:
     args[args.index("--max-episode-steps") + 1] = "20"  # several auto-resets in each env process
     assert train_main(args) == 0
     row = json.loads((out / "metrics.jsonl").read_text().splitlines()[-1])
-    assert row["step"] == 60 and row["train_episodes"] >= 4
+    assert row["step"] == 60 and row["train_episodes"] >= 2  # 30 steps per env, cap 20: >= 1 reset each
