@@ -173,7 +173,6 @@ class ArmIK:
         start from a reaching posture over the table is tried when the first misses by more than 5 mm; the better
         of the two is kept.
         """
-        start = self.configuration.q.copy()
         self.posture.set_target(np.zeros(self.model.nq))
         best = self._iterate(pos, rot, self.reset_iterations, [self.task, self.posture])
         if best.position_error > 0.005:
@@ -181,6 +180,5 @@ class ArmIK:
             other = self._iterate(pos, rot, self.reset_iterations, [self.task, self.posture])
             if other.position_error < best.position_error:
                 return other
-            self.set_qpos(start)
-            best = self._iterate(pos, rot, self.reset_iterations, [self.task, self.posture])
+            self.set_qpos(best.qpos)  # leave the warm start at the better solution
         return best
