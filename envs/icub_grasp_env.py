@@ -174,7 +174,6 @@ class ICubGraspEnv(gym.Env):
             self._target_pos += delta[:3]
             self._target_ypr += delta[3:6]
             res = self.ik.solve(self._target_pos, ypr_to_matrix(self._target_ypr))
-            self.last_ik_error = res.position_error
             ik_failed = not res.success
             if not ik_failed:
                 self.data.ctrl[self._ik_act] = res.qpos

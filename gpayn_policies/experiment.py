@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import argparse
 import base64
+import csv
 import json
+import os
 import subprocess
 import sys
 import time
@@ -135,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
             cmd.append("--resume")
         runs[method] = run
         with (run / "train.log").open("w") as log:
-            return subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, env={**_env(), "OMP_NUM_THREADS": "1"}
+            return subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, env={**os.environ, "OMP_NUM_THREADS": "1"}
                                   ).returncode
 
     with ThreadPoolExecutor(max_workers=a.parallel or b.get("parallel_methods", 1)) as pool:
@@ -143,8 +145,6 @@ def main(argv: list[str] | None = None) -> int:
     curves = {m: _read_history(runs[m]) for m in methods}
     for m in methods:
         if curves[m]:
-            import csv
-
             with (out / "metrics" / f"{m}.csv").open("w", newline="") as f:
                 w = csv.DictWriter(f, fieldnames=list(curves[m][0]))
                 w.writeheader()
@@ -174,12 +174,6 @@ def main(argv: list[str] | None = None) -> int:
     print(table)
     print(f"wrote {out}/results.md, results.html, comparison.png ({wall / 60:.1f} min)")
     return 0 if all(c == 0 for c in codes.values()) else 1
-
-
-def _env() -> dict:
-    import os
-
-    return dict(os.environ)
 
 
 if __name__ == "__main__":
