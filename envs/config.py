@@ -7,8 +7,7 @@ from typing import Literal
 
 from envs import constants as C
 from envs.errors import InvalidChoiceError
-
-OBS_MODES = ("state", "vision")
+from envs.observation import OBS_MODES
 
 
 @dataclass
@@ -26,6 +25,9 @@ class EnvConfig:
     clip_weights: str | None = None
     """Local CLIP weights file; else ``GPAYN_CLIP_WEIGHTS``, else the open_clip download, else random init."""
     clip_device: str = "cpu"
+    encode_clip: bool = True
+    """Vision mode: encode CLIP inside the env. False returns the head image (``image``) instead of ``flare``, so a
+    vector of envs can encode all images in one batched forward on the training device (``envs.vector``)."""
     ik_failure_reward: float = 0.0
     """Added to the reward of a step that ends by IK failure; the paper's reward has none (0)."""
     max_reset_attempts: int = 20

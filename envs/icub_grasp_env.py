@@ -23,6 +23,7 @@ from envs.errors import GpaynError
 from envs.grasping import GraspProposal, GraspScene, NoGraspFound, make_generator
 from envs.ik import ArmIK
 from envs.objects import get_object
+from envs.observation import STATE_SPEC, observation_spec
 from envs.perception.camera import HeadCamera
 from envs.reward import StepOutcome, is_goal, shaped_reward, step_outcome
 from envs.robot.hand import HAND_ACTUATOR_SPECS, hand_joint_qpos
@@ -53,14 +54,14 @@ class ICubGraspEnv(gym.Env):
     def __init__(self, object: str = "004_sugar_box", grasp_generator: str = "true_pose", obs_mode: str = "state",
                  include_images: bool = False, render_mode: str | None = None, seed: int | None = None,
                  max_episode_steps: int = C.MAX_EPISODE_STEPS, clip_weights: str | None = None,
-                 clip_device: str = "cpu", ik_failure_reward: float = 0.0) -> None:
+                 clip_device: str = "cpu", ik_failure_reward: float = 0.0, encode_clip: bool = True) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"unknown render_mode {render_mode!r}; valid choices: None, 'rgb_array'")
         self.config = EnvConfig(object=object, grasp_generator=grasp_generator,
                                 obs_mode=obs_mode,  # type: ignore[arg-type]
                                 include_images=include_images, max_episode_steps=max_episode_steps,
                                 clip_weights=clip_weights, clip_device=clip_device,
-                                ik_failure_reward=ik_failure_reward)
+                                ik_failure_reward=ik_failure_reward, encode_clip=encode_clip)
         self.render_mode = render_mode
         self.object = get_object(object)
         self.model = build_scene(self.object)
@@ -72,7 +73,7 @@ class ICubGraspEnv(gym.Env):
         self._viewer_camera: HeadCamera | None = None
         self.clip = None
         self.flare = None
-        if obs_mode == "vision":
+        if obs_mode == "vision" and encode_clip:
             from envs.perception.clip_flare import ClipEncoder, FlareStack
 
             self.clip = ClipEncoder(clip_weights, clip_device)
@@ -120,20 +121,10 @@ class ICubGraspEnv(gym.Env):
         return q
 
     def _make_observation_space(self) -> gym.spaces.Dict:
-        inf = np.inf
-        spaces: dict[str, gym.Space] = {
-            "joints": gym.spaces.Box(-inf, inf, (len(C.HAND_ACTUATORS),), np.float32),
-            "touch": gym.spaces.Box(0.0, 1.0, (len(C.FINGERS),), np.float32),
-            "cartesian": gym.spaces.Box(-inf, inf, (6,), np.float32),
-            "object_center": gym.spaces.Box(-inf, inf, (3,), np.float32),
-        }
-        if self.config.obs_mode == "vision":
-            from envs.perception.clip_flare import FLARE_DIM
-
-            spaces["flare"] = gym.spaces.Box(-inf, inf, (FLARE_DIM,), np.float32)
-        if self.config.include_images:
-            spaces["image"] = gym.spaces.Box(0, 255, (C.CAMERA_HEIGHT, C.CAMERA_WIDTH, 3), np.uint8)
-        return gym.spaces.Dict(spaces)
+        cfg = self.config
+        if cfg.obs_mode == "vision" and not cfg.encode_clip:  # the head image goes out; CLIP runs batched outside
+            return STATE_SPEC.dict_space(include_images=True)
+        return observation_spec(cfg.obs_mode).dict_space(include_images=cfg.include_images)
 
     # --- measured quantities ------------------------------------------------------------------------------------
     @property
@@ -224,12 +215,13 @@ class ICubGraspEnv(gym.Env):
             "cartesian": cartesian,
             "object_center": self._object_center_f32.copy(),
         }
-        if self.clip is not None or self.config.include_images:
+        include_image = self.config.include_images or (self.config.obs_mode == "vision" and self.clip is None)
+        if self.clip is not None or include_image:
             image = self.camera.rgb(self.data)
             if self.clip is not None:
                 f = self.clip.encode(image)[0]
                 obs["flare"] = self.flare.reset(f) if first else self.flare.push(f)
-            if self.config.include_images:
+            if include_image:
                 obs["image"] = image
         return obs
 

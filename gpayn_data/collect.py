@@ -41,6 +41,8 @@ class CollectConfig:
     resume: bool = False
     checkpoint_every: int = 20
     """Episodes between finalizations (bounds what a hard kill can lose)."""
+    max_episode_steps: int = 2000
+    """Episode cap (the paper's 2000); a lower cap truncates the scripted demos (small test datasets)."""
 
     def __post_init__(self) -> None:
         from envs.grasping import available_generators
@@ -56,14 +58,19 @@ class CollectConfig:
             raise InvalidChoiceError("grasp generator", self.generator, available_generators())
         if self.episodes < 1:
             raise GpaynError(f"--episodes must be >= 1, got {self.episodes}")
+        if self.max_episode_steps < 1:
+            raise GpaynError(f"--max-episode-steps must be >= 1, got {self.max_episode_steps}")
         if self.workers < 1:
             raise GpaynError(f"--workers must be >= 1, got {self.workers}")
         self.root = Path(self.root) if self.root is not None else default_root(self.repo_id)
 
     def dataset_config(self) -> dict:
         """What defines the dataset's content (must match on resume)."""
-        return {"objects": self.objects, "generator": self.generator, "seed": self.seed, "images": self.images,
-                "clip": self.clip}
+        out = {"objects": self.objects, "generator": self.generator, "seed": self.seed, "images": self.images,
+               "clip": self.clip}
+        if self.max_episode_steps != 2000:
+            out["max_episode_steps"] = self.max_episode_steps
+        return out
 
     def seed_of(self, k: int) -> int:
         return self.seed + k
@@ -85,13 +92,16 @@ def parse_args(argv: list[str] | None) -> CollectConfig:
     ap.add_argument("--clip", action="store_true", help="store CLIP embeddings of the head camera")
     ap.add_argument("--resume", action="store_true", help="append to an existing dataset")
     ap.add_argument("--checkpoint-every", type=int, default=20, help="episodes between finalizations")
+    ap.add_argument("--max-episode-steps", type=int, default=2000,
+                    help="episode cap (paper 2000); lower caps truncate the demos, e.g. for tiny test datasets")
     ap.add_argument("-v", "--verbose", action="store_true")
     a = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO if a.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     return CollectConfig(repo_id=a.repo, root=a.root, objects=[o for o in a.object.split(",") if o],
                          generator=a.generator, episodes=a.episodes, seed=a.seed, workers=a.workers,
-                         images=a.images, clip=a.clip, resume=a.resume, checkpoint_every=a.checkpoint_every)
+                         images=a.images, clip=a.clip, resume=a.resume, checkpoint_every=a.checkpoint_every,
+                         max_episode_steps=a.max_episode_steps)
 
 
 def prepare(cfg: CollectConfig) -> tuple[bool, list[dict], dict | None]:

@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from envs import constants as C
+from envs.observation import STATE_SPEC
+from envs.perception.flare import EMBED_DIM
 
 STATE = "observation.state"
 NEXT_STATE = "next.observation.state"
@@ -23,15 +25,10 @@ SUCCESS = "next.success"
 OBJECT_Z = "complementary_info.object_z"
 """True object height after the step [m] (privileged; for plots and analysis, never a policy input)."""
 
-STATE_NAMES = (
-    [f"joints.{a}" for a in C.HAND_ACTUATORS]
-    + [f"cartesian.{n}" for n in ("x", "y", "z", "yaw", "pitch", "roll")]
-    + [f"touch.{f}" for f in C.FINGERS]
-    + [f"object_center.{n}" for n in ("x", "y", "z")]
-)
-"""Layout of ``observation.state``: 9 hand actuators, end-effector pose, 5 fingertip contacts, object centre."""
-STATE_SLICES = {"joints": slice(0, 9), "cartesian": slice(9, 15), "touch": slice(15, 20),
-                "object_center": slice(20, 23)}
+STATE_NAMES = list(STATE_SPEC.names)
+"""Layout of ``observation.state`` (``envs.observation``): 9 hand actuators, end-effector pose, 5 fingertip
+contacts, object centre."""
+STATE_SLICES = STATE_SPEC.slices
 ACTION_NAMES = [f"cartesian.d{n}" for n in ("x", "y", "z", "yaw", "pitch", "roll")] + [
     f"joints.d{a}" for a in C.HAND_ACTUATORS]
 
@@ -50,7 +47,7 @@ EPISODE_VECTORS = {
 
 def state_vector(obs: dict[str, np.ndarray]) -> np.ndarray:
     """Flatten an env observation into the ``observation.state`` layout (float32, 23)."""
-    return np.concatenate([obs["joints"], obs["cartesian"], obs["touch"], obs["object_center"]]).astype(np.float32)
+    return STATE_SPEC.flatten(obs)
 
 
 def dataset_features(*, images: bool, clip: bool) -> dict[str, dict]:
@@ -70,7 +67,7 @@ def dataset_features(*, images: bool, clip: bool) -> dict[str, dict]:
         feats[IMAGE] = {"dtype": "video", "shape": (C.CAMERA_HEIGHT, C.CAMERA_WIDTH, 3),
                         "names": ["height", "width", "channels"]}
     if clip:
-        feats[CLIP] = {"dtype": "float32", "shape": (512,), "names": None}
+        feats[CLIP] = {"dtype": "float32", "shape": (EMBED_DIM,), "names": None}
     for key in EPISODE_STRINGS:
         feats[key] = {"dtype": "string", "shape": (1,), "names": None}
     for key, (dtype, size) in EPISODE_VECTORS.items():

@@ -19,9 +19,10 @@ class EpisodeRecord:
     row: dict
 
 
-def make_env(object_name: str, generator: str, *, images: bool, clip: bool) -> ICubGraspEnv:
+def make_env(object_name: str, generator: str, *, images: bool, clip: bool,
+             max_episode_steps: int = 2000) -> ICubGraspEnv:
     return ICubGraspEnv(object=object_name, grasp_generator=generator, obs_mode="vision" if clip else "state",
-                        include_images=images)
+                        include_images=images, max_episode_steps=max_episode_steps)
 
 
 def record_episode(env: ICubGraspEnv, demo: ScriptedDemonstrator, seed: int) -> EpisodeRecord:

@@ -180,7 +180,8 @@ def record_into(writer: EpisodeWriter, cfg, episodes: range, on_episode) -> None
             for k in episodes:
                 obj = cfg.object_of(k)
                 if obj not in envs:
-                    envs[obj] = make_env(obj, cfg.generator, images=cfg.images, clip=cfg.clip)
+                    envs[obj] = make_env(obj, cfg.generator, images=cfg.images, clip=cfg.clip,
+                                           max_episode_steps=cfg.max_episode_steps)
                 record = record_episode(envs[obj], demo, cfg.seed_of(k))
                 writer.add(record, stop)
                 on_episode(record.row)

@@ -1,10 +1,11 @@
-"""Learning for gpayn: one SAC core that runs SAC, G-PAYN, OERLD and AWAC (they differ only in their losses/data)."""
+"""Learning for gpayn: one SAC core and one training loop; SAC, G-PAYN, OERLD and AWAC are registered methods
+(``gpayn_policies.methods``) that differ in where demonstrations go, their update schedule and their loss."""
 
+from gpayn_policies import methods
 from gpayn_policies.agent import SACAgent, UpdateMetrics
 from gpayn_policies.buffer import Batch, ReplayBuffer
 from gpayn_policies.config import SACConfig
 from gpayn_policies.errors import NonFiniteLossError, PolicyConfigError, ReplayBufferError
-from gpayn_policies.loop import TrainResult, evaluate, train_sac
 
 __all__ = [
     "Batch",
@@ -14,8 +15,6 @@ __all__ = [
     "ReplayBufferError",
     "SACAgent",
     "SACConfig",
-    "TrainResult",
     "UpdateMetrics",
-    "evaluate",
-    "train_sac",
+    "methods",
 ]

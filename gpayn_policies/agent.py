@@ -1,34 +1,30 @@
-"""``SACAgent``: networks, target critic, optimizers and temperature of all four methods; one gradient step each.
+"""``SACAgent``: networks, target critic, optimizers and temperature shared by every method, and the steps they take.
 
-One ``update`` is, in the order of the reference's SB3 SAC ``train`` (and d3rlpy AWAC for ``method="awac"``):
+A method (``gpayn_policies.methods``) composes one update from the agent's pieces: ``alpha_step``,
+``critic_update`` (critic loss, Adam step, scoring of actions) and ``actor_update`` (actor Adam step, then the
+deferred critic step in the pre-update-critic order); ``update`` adds the Polyak step of the target critic and the
+finite-loss check. This class is the only place where an optimizer steps.
 
-1. sample a~ ~ pi(.|s) (kept for the actor loss) and take one Adam step on log(alpha);
-2. TD target from the target critic at (s', a'~pi(.|s')); one Adam step on the twin critic;
-3. actor loss with the *updated* critic (SAC, + Q-filtered BC for OERLD; advantage-weighted log-likelihood for AWAC);
-   one Adam step on the actor;
-4. Polyak update of the target critic every ``target_update_interval`` updates.
-
-With ``cfg.actor_uses_updated_critic=False`` step 3 uses the critic from before step 2 (the softlearning / rlkit
-order), and the critic steps after the actor's backward pass; this saves one observation projection per update.
-
-G-PAYN's update is SAC's: it differs only in the buffer it samples from. This class is the only place where an
-optimizer steps. Speed: the twin critic runs as one batched matmul per layer, the actor loss back-propagates through
-the critic without building critic weight gradients, Adam uses the fused kernels, and metrics stay tensors until read.
+With ``cfg.actor_uses_updated_critic=False`` the actor sees the critic from before this update's critic step (the
+softlearning / rlkit order), and the critic steps after the actor's backward pass; this saves one observation
+projection per update. Speed: the twin critic runs as one batched matmul per layer, the actor loss back-propagates
+through the critic without building critic weight gradients, Adam uses the fused kernels, and metrics stay tensors
+until read.
 """
 
 from __future__ import annotations
 
 import copy
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 
 import torch
 from torch import Tensor
 
 from gpayn_policies.buffer import Batch
 from gpayn_policies.config import SACConfig
-from gpayn_policies.errors import NonFiniteLossError, PolicyConfigError
-from gpayn_policies.losses import awac, oerld, sac
+from gpayn_policies.errors import NonFiniteLossError
+from gpayn_policies.methods import for_config
 from gpayn_policies.networks import SquashedGaussianActor, TwinCritic
 
 
@@ -68,7 +64,7 @@ def _adam(params: list[Tensor], lr: float, device: torch.device, weight_decay: f
 
 
 class SACAgent:
-    """Actor, twin critic (+ target), log(alpha) and their Adam optimizers for ``cfg.method``."""
+    """Actor, twin critic (+ target), log(alpha) and their Adam optimizers; ``cfg`` is a method's config."""
 
     def __init__(
         self,
@@ -79,6 +75,7 @@ class SACAgent:
         seed: int = 0,
     ) -> None:
         self.cfg = cfg
+        self.method = for_config(cfg)
         self.obs_dim = obs_dim
         self.action_dim = action_dim
         self.device = torch.device(device)
@@ -96,8 +93,8 @@ class SACAgent:
 
         self.log_alpha = torch.tensor(math.log(cfg.initial_alpha), device=self.device, requires_grad=True)
         self.target_entropy = cfg.resolved_target_entropy(action_dim)
-        actor_decay = cfg.awac_actor_weight_decay if cfg.method == "awac" else 0.0
-        self.actor_optimizer = _adam(list(self.actor.parameters()), cfg.actor_lr, self.device, actor_decay)
+        self.actor_optimizer = _adam(list(self.actor.parameters()), cfg.actor_lr, self.device,
+                                     self.method.actor_weight_decay)
         self.critic_optimizer = _adam(list(self.critic.parameters()), cfg.critic_lr, self.device)
         self.alpha_optimizer = _adam([self.log_alpha], cfg.alpha_lr, self.device)
         self.num_updates = 0
@@ -120,20 +117,8 @@ class SACAgent:
 
     # --- learning -------------------------------------------------------------------------------------------------
     def update(self, batch: Batch, demo_batch: Batch | None = None) -> UpdateMetrics:
-        """One gradient step of ``cfg.method`` on ``batch`` (+ ``demo_batch`` rows for OERLD); returns metrics."""
-        method = self.cfg.method
-        if method == "oerld" and demo_batch is None:
-            raise PolicyConfigError("method 'oerld' needs a demo_batch in every update (cfg.oerld_demo_batch rows)")
-        if method != "oerld" and demo_batch is not None:
-            raise PolicyConfigError(f"method {method!r} takes no demo_batch; only 'oerld' samples a separate one")
-
-        if method == "awac":
-            metrics = self._awac_step(batch)
-        elif demo_batch is not None:
-            metrics = self._sac_step(batch.cat(demo_batch), n_demo=len(demo_batch))
-        else:
-            metrics = self._sac_step(batch, n_demo=0)
-
+        """One gradient step of the method on ``batch`` (+ ``demo_batch`` rows for OERLD); returns metrics."""
+        metrics = self.method.update(self, batch, demo_batch)
         self.num_updates += 1
         if self.num_updates % self.cfg.target_update_interval == 0:
             self.polyak_update(self.cfg.tau)
@@ -141,74 +126,42 @@ class SACAgent:
             self._check_finite(metrics)
         return UpdateMetrics(metrics)
 
-    def _sac_step(self, batch: Batch, n_demo: int) -> dict[str, Tensor]:
-        """SAC / G-PAYN, and OERLD when the last ``n_demo`` rows of ``batch`` are demonstrations."""
-        policy = self.actor.sample(batch.obs, self.generator)
-        alpha = self.log_alpha.detach().exp()  # the value before this update's alpha step, as in SB3
-        metrics = {"alpha": alpha, "entropy": -policy.log_prob.detach().mean()}
-        if self.cfg.learn_alpha:
-            metrics |= self._alpha_step(policy.log_prob)
-        critic_loss, q_data, q_pi = self._critic_loss_and_score(batch, self._td_target(batch, alpha), policy.action)
+    # --- pieces the methods compose -------------------------------------------------------------------------------
+    no_grad = staticmethod(torch.no_grad)
 
-        actor_loss = sac.actor_loss(policy.log_prob, q_pi, alpha)
-        if n_demo > 0:
-            metrics["sac_actor_loss"] = actor_loss.detach()
-            demo = slice(len(batch) - n_demo, len(batch))
-            mask = oerld.q_filter(q_data[:, demo], q_pi[:, demo])
-            bc = oerld.filtered_bc_loss(policy.action[demo], batch.action[demo], mask)
-            actor_loss = oerld.actor_loss(actor_loss, bc, self.cfg.oerld_bc_weight)
-            metrics |= {"bc_loss": bc.detach(), "q_filter_rate": mask.float().mean()}
-        self._step(self.actor_optimizer, actor_loss)
-        if not self.cfg.actor_uses_updated_critic:
-            self._step(self.critic_optimizer, critic_loss)
-        metrics |= {"critic_loss": critic_loss.detach(), "q_mean": q_data.mean()}
-        return metrics | {"actor_loss": actor_loss.detach()}
+    def alpha_value(self) -> Tensor:
+        """exp(log alpha) as a constant (0-d tensor)."""
+        return self.log_alpha.detach().exp()
 
-    def _awac_step(self, batch: Batch) -> dict[str, Tensor]:
-        """AWAC: entropy-free critic target, then the advantage-weighted actor step (d3rlpy order)."""
-        target = self._td_target(batch, alpha=torch.zeros((), device=self.device))
-        with torch.no_grad():
-            pi_action = self.actor.sample(batch.obs, self.generator).action
-        # score the buffer actions and a policy sample with the same critic (the updated one in d3rlpy's order)
-        critic_loss, q_data, q = self._critic_loss_and_score(batch, target, torch.stack([batch.action, pi_action]))
-        weights = awac.advantage_weights(awac.advantage(q[:, 0], q[:, 1]), self.cfg.awac_lambda)
-        log_prob = self.actor.log_prob(batch.obs, batch.action)
-        actor_loss = awac.actor_loss(log_prob, weights)
-        self._step(self.actor_optimizer, actor_loss)
-        if not self.cfg.actor_uses_updated_critic:
-            self._step(self.critic_optimizer, critic_loss)
-        metrics = {"critic_loss": critic_loss.detach(), "q_mean": q_data.mean(), "actor_loss": actor_loss.detach()}
-        return metrics | {"awac_weight_max": weights.max(), "log_prob_data": log_prob.detach().mean()}
+    def alpha_step(self, loss: Tensor) -> Tensor:
+        """One Adam step on log(alpha); returns the detached loss."""
+        self._step(self.alpha_optimizer, loss)
+        return loss.detach()
 
-    def _td_target(self, batch: Batch, alpha: Tensor) -> Tensor:
-        with torch.no_grad():
-            next_policy = self.actor.sample(batch.next_obs, self.generator)
-            next_q = self.critic_target(batch.next_obs, next_policy.action)
-            log_prob = next_policy.log_prob
-            return sac.critic_target(batch.reward, batch.terminated, next_q, log_prob, alpha, self.cfg.gamma)
-
-    def _critic_loss_and_score(self, batch: Batch, target: Tensor, actions: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+    def critic_update(self, batch: Batch, target: Tensor, actions: Tensor,
+                      loss_fn: Callable[[Tensor, Tensor], Tensor]) -> tuple[Tensor, Tensor, Tensor]:
         """Critic loss on (s, a); returns it, the pre-step Q(s, a) (detached) and Q(s, ``actions``).
 
         ``actions`` is (B, A) or (K, B, A); its Q-values carry gradients to ``actions`` only. With
         ``actor_uses_updated_critic`` (SB3 / d3rlpy order) the critic steps here and ``actions`` are scored by the
         stepped critic. Otherwise both come from the pre-step critic, sharing the observation projection of its first
-        layer, and the caller steps the critic after the actor's backward pass.
+        layer, and ``actor_update`` steps the critic after the actor's backward pass.
         """
         if self.cfg.actor_uses_updated_critic:
             q = self.critic(batch.obs, batch.action)
-            loss = sac.critic_loss(q, target)
+            loss = loss_fn(q, target)
             self._step(self.critic_optimizer, loss)
             return loss, q.detach(), self.critic(batch.obs, actions, detach_params=True)
         features = self.critic.obs_features(batch.obs)
         q = self.critic.q_from_features(features, batch.action)
         q_actions = self.critic.q_from_features(features.detach(), actions, detach_params=True)
-        return sac.critic_loss(q, target), q.detach(), q_actions
+        return loss_fn(q, target), q.detach(), q_actions
 
-    def _alpha_step(self, log_prob: Tensor) -> dict[str, Tensor]:
-        loss = sac.alpha_loss(self.log_alpha, log_prob, self.target_entropy)
-        self._step(self.alpha_optimizer, loss)
-        return {"alpha_loss": loss.detach()}
+    def actor_update(self, actor_loss: Tensor, critic_loss: Tensor) -> None:
+        """One Adam step on the actor (then on the critic, when its step was deferred by ``critic_update``)."""
+        self._step(self.actor_optimizer, actor_loss)
+        if not self.cfg.actor_uses_updated_critic:
+            self._step(self.critic_optimizer, critic_loss)
 
     @staticmethod
     def _step(optimizer: torch.optim.Optimizer, loss: Tensor) -> None:

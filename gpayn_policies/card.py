@@ -13,14 +13,14 @@ def _fmt(x: object, digits: int = 2) -> str:
 
 
 def write_card(folder: Path, cfg: TrainConfig, history: list[dict], evaluation: dict | None, dataset: dict,
-               env_steps: int) -> Path:
+               env_steps: int, schedule: str = "") -> Path:
     ev = evaluation or {}
     budget = {"cpu": "**CPU budget (reduced settings, not the paper's)**", "paper": "paper settings",
               "custom": "custom settings"}[cfg.budget]
     dataset_line = (f"`{dataset.get('repo_id')}` @ `{dataset.get('revision') or 'local copy'}` "
                     f"({dataset.get('transitions')} transitions, demo success {_fmt(dataset.get('successful_demo_rate'))})"
                     if dataset else "none (plain SAC)")
-    front = {"library": "gpayn", "method": cfg.method, "object": cfg.object, "grasp_generator": cfg.generator,
+    front = {"library": "gpayn", "method": cfg.method, "update_schedule": schedule, "object": cfg.object, "grasp_generator": cfg.generator,
              "observations": cfg.obs, "budget": cfg.budget, "env_steps": env_steps,
              "success_rate": ev.get("success_rate"), "eval_episodes": ev.get("episodes"),
              "dataset": dataset.get("repo_id"), "dataset_revision": dataset.get("revision")}
@@ -41,7 +41,9 @@ A G-PAYN-family grasping policy for the simulated iCub right hand (gpayn), train
 | observations | `{cfg.obs}` ({"23-d proprioception + touch + object centre" if cfg.obs == "state" else "23-d state + 2560-d CLIP/Flare"}) |
 | demo dataset | {dataset_line} |
 | environment steps | {env_steps} |
-| network | 2 x {cfg.sac.hidden_sizes[0]} ReLU (actor and each critic), batch {cfg.sac.batch_size}, 1 update / {cfg.sac.train_freq} env steps |
+| network | 2 x {cfg.sac.hidden_sizes[0]} ReLU (actor and each critic), batch {cfg.sac.batch_size} |
+| update schedule | {schedule} |
+| reward | IK failure adds {cfg.ik_failure_reward:g} |
 | seed / device | {cfg.seed} / {cfg.device} |
 
 ## Evaluation

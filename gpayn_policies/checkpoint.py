@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import json
 import shutil
-from dataclasses import asdict
 from pathlib import Path
 
 import torch
@@ -24,10 +23,11 @@ from safetensors.torch import load_file, save_file
 
 from envs.errors import GpaynError
 from gpayn_policies.agent import SACAgent
-from gpayn_policies.config import SACConfig
+from gpayn_policies.methods import make_config
 
 FORMAT = "gpayn-sac-checkpoint"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+"""2: the ``sac`` section is the registered method's config (``method`` + its own fields)."""
 
 
 class CheckpointError(GpaynError):
@@ -46,7 +46,7 @@ def policy_config(agent: SACAgent, obs_mode: str, obs_names: list[str]) -> dict:
     cfg = agent.cfg
     return {"format": FORMAT, "format_version": FORMAT_VERSION, "obs_dim": agent.obs_dim,
             "action_dim": agent.action_dim, "obs_mode": obs_mode, "obs_names": obs_names,
-            "sac": {**asdict(cfg), "hidden_sizes": list(cfg.hidden_sizes)}}
+            "sac": cfg.to_dict()}
 
 
 def save_pretrained(agent: SACAgent, path: str | Path, *, obs_mode: str, obs_names: list[str],
@@ -153,7 +153,10 @@ def from_pretrained(path: str | Path, *, device: str | torch.device = "cpu", exp
         have = config["sac"]["hidden_sizes"] if key == "hidden_sizes" else config.get(key)
         if _norm(have) != _norm(want):
             raise CheckpointError(f"checkpoint {path} has {key}={have}, expected {want}")
-    sac = SACConfig(**{**config["sac"], "hidden_sizes": tuple(config["sac"]["hidden_sizes"])})
+    if config.get("format_version") != FORMAT_VERSION:
+        raise CheckpointError(f"{cfg_path} is format version {config.get('format_version')}; this gpayn reads "
+                              f"version {FORMAT_VERSION} (retrain, or load it with the gpayn version that wrote it)")
+    sac = make_config(config["sac"]["method"], **{k: v for k, v in config["sac"].items() if k != "method"})
     agent = SACAgent(config["obs_dim"], config["action_dim"], sac, device=device)
     tensors = load_file(weights, device=str(agent.device))
     expected = _model_tensors(agent)

@@ -1,4 +1,4 @@
-"""Training config for the four compared methods: SAC, G-PAYN, OERLD and AWAC share one ``SACConfig``.
+"""``SACConfig``: the shared SAC core's hyperparameters; each method's config (``gpayn_policies.methods``) extends it.
 
 The defaults are the G-PAYN paper's (Ceola et al. 2023), as set by the reference code
 (``examples/configs/exp_gpayn`` on top of SB3 1.5.0 SAC):
@@ -9,34 +9,26 @@ The defaults are the G-PAYN paper's (Ceola et al. 2023), as set by the reference
 - target entropy -15 (= -|A| for the 15-D iCub action), initial temperature 1.0;
 - 1 gradient step per 10 environment steps, 5e6 environment steps, no warm-up with random actions.
 
-The methods differ only in how demonstrations enter the update (``method``):
-
-- ``"sac"``: no demonstrations.
-- ``"gpayn"``: SAC whose replay buffer starts full of demonstrations, which online data overwrites oldest first.
-- ``"oerld"``: SAC plus a separate demo buffer; each update adds ``oerld_demo_batch`` demo rows and a Q-filtered BC
-  term to the actor loss (Nair et al. 2018, as ported to SAC by the reference code).
-- ``"awac"``: advantage-weighted actor (Nair et al. 2020), ``awac_offline_steps`` updates on the demos, then one update
-  per environment step online.
+Where demonstrations go and what the loss adds is the method's business: ``methods/gpayn.py``, ``methods/oerld.py``,
+``methods/awac.py`` subclass this config with their own fields and defaults.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Literal, get_args
+from typing import ClassVar, get_args
 
 from gpayn_policies.errors import PolicyConfigError
-
-Method = Literal["sac", "gpayn", "oerld", "awac"]
-DemoReplacement = Literal["fifo_demos_first", "keep_demos"]
 
 
 @dataclass
 class SACConfig:
-    """Hyperparameters of the shared SAC core and of the method-specific terms (paper defaults)."""
+    """Hyperparameters of the shared SAC core (paper defaults); also plain SAC's config."""
 
-    method: Method = "sac"
-    """Which algorithm the update runs: "sac", "gpayn", "oerld" or "awac"."""
+    method: ClassVar[str] = "sac"
+    """Registered name of the method this config belongs to (``gpayn_policies.methods``)."""
 
     # --- optimisation -------------------------------------------------------------------------------------------
     actor_lr: float = 3e-4
@@ -83,32 +75,11 @@ class SACConfig:
     total_steps: int = 5_000_000
     """Environment steps of online training."""
     train_freq: int = 10
-    """Environment steps between two rounds of gradient steps (SAC, G-PAYN, OERLD)."""
+    """Environment steps between two rounds of gradient steps (1 per 10 env steps in the paper; AWAC: 1)."""
     gradient_steps: int = 1
-    """Gradient steps per round (SAC, G-PAYN, OERLD): 1 per 10 env steps in the paper."""
+    """Gradient steps per round."""
     learning_starts: int = 0
     """Environment steps with uniformly random actions before the first update (the paper uses 0)."""
-
-    # --- G-PAYN -----------------------------------------------------------------------------------------------------
-    demo_replacement: DemoReplacement = "fifo_demos_first"
-    """G-PAYN buffer policy: "fifo_demos_first" (reference: online rows overwrite the oldest rows, i.e. the demos,
-    first) or "keep_demos" (demos are never overwritten; online rows recycle the online part only)."""
-
-    # --- OERLD ------------------------------------------------------------------------------------------------------
-    oerld_demo_batch: int = 32
-    """Demo rows added to every OERLD batch (reference: ceil(256 / 8))."""
-    oerld_bc_weight: float | None = None
-    """Weight of the Q-filtered BC loss; None means 1 / actor_lr (the reference divides the BC loss by the lr)."""
-
-    # --- AWAC -------------------------------------------------------------------------------------------------------
-    awac_lambda: float = 0.3
-    """AWAC temperature lambda of the advantage weights softmax(A / lambda)."""
-    awac_offline_steps: int = 25_000
-    """Gradient steps on the demonstrations before online AWAC training starts."""
-    awac_updates_per_step: int = 1
-    """Gradient steps per environment step during online AWAC (the reference: 1 per step)."""
-    awac_actor_weight_decay: float = 1e-4
-    """Adam weight decay of the AWAC actor (d3rlpy 1.1.1 default used by the reference)."""
 
     # --- safety -----------------------------------------------------------------------------------------------------
     check_finite: bool = True
@@ -116,14 +87,12 @@ class SACConfig:
 
     def __post_init__(self) -> None:
         self.hidden_sizes = tuple(self.hidden_sizes)
-        self._check_choice("method", self.method, Method)
-        self._check_choice("demo_replacement", self.demo_replacement, DemoReplacement)
-        for name in ("actor_lr", "critic_lr", "alpha_lr", "initial_alpha", "awac_lambda"):
+        for name in ("actor_lr", "critic_lr", "alpha_lr", "initial_alpha"):
             self._check_positive(name)
         for name in ("batch_size", "buffer_size", "train_freq", "gradient_steps", "target_update_interval",
-                     "n_critics", "oerld_demo_batch", "awac_updates_per_step"):
+                     "n_critics"):
             self._check_positive(name, integer=True)
-        for name in ("total_steps", "learning_starts", "awac_offline_steps"):
+        for name in ("total_steps", "learning_starts"):
             self._check_non_negative_int(name)
         if not 0.0 < self.gamma <= 1.0:
             raise PolicyConfigError(f"gamma must be in (0, 1], got {self.gamma}; the paper uses 0.99")
@@ -143,31 +112,17 @@ class SACConfig:
             )
         if self.target_entropy is not None and not math.isfinite(self.target_entropy):
             raise PolicyConfigError(f"target_entropy must be finite or None (= -action_dim), got {self.target_entropy}")
-        if self.awac_actor_weight_decay < 0:
-            raise PolicyConfigError(f"awac_actor_weight_decay must be >= 0, got {self.awac_actor_weight_decay}")
-        if self.oerld_bc_weight is None:
-            self.oerld_bc_weight = 1.0 / self.actor_lr
-        elif not (math.isfinite(self.oerld_bc_weight) and self.oerld_bc_weight >= 0):
-            raise PolicyConfigError(
-                f"oerld_bc_weight must be a finite number >= 0 or None (= 1 / actor_lr), got {self.oerld_bc_weight}"
-            )
 
     # --- derived values ----------------------------------------------------------------------------------------------
     def resolved_target_entropy(self, action_dim: int) -> float:
         """The alpha-tuning target [nats]: ``target_entropy`` or, when None, ``-action_dim``."""
         return float(-action_dim) if self.target_entropy is None else float(self.target_entropy)
 
-    @property
-    def uses_demos(self) -> bool:
-        """Whether the method needs demonstrations (all but plain SAC)."""
-        return self.method != "sac"
-
-    @property
-    def update_schedule(self) -> tuple[int, int]:
-        """(env steps between update rounds, gradient steps per round) of online training."""
-        if self.method == "awac":
-            return 1, self.awac_updates_per_step
-        return self.train_freq, self.gradient_steps
+    def to_dict(self) -> dict:
+        """JSON-ready fields plus the method name (what checkpoints and cards store)."""
+        d = dataclasses.asdict(self)
+        d["hidden_sizes"] = list(self.hidden_sizes)
+        return {"method": self.method, **d}
 
     # --- validation helpers ----------------------------------------------------------------------------------------
     @staticmethod

@@ -18,11 +18,12 @@ import pyarrow.parquet as pq
 import torch
 
 from envs import constants as C
+from envs.observation import ObsMode, observation_spec
+from envs.perception.flare import flare_from_episode_embeddings
 from gpayn_data import features as F
 from gpayn_data.metadata import default_root
 from gpayn_policies.buffer import Batch, ReplayBuffer
 from gpayn_policies.errors import ReplayBufferError
-from gpayn_policies.observation import ObsMode, flare_from_embeddings, obs_dim
 
 log = logging.getLogger(__name__)
 
@@ -71,11 +72,20 @@ def _column(table: pa.Table, key: str, dtype: type | np.dtype) -> np.ndarray:
 
 def load_transitions(root: str | Path | None = None, *, repo_id: str | None = None, mode: ObsMode = "state",
                      device: str | torch.device = "cpu") -> Batch:
-    """All transitions of a dataset as one ``Batch`` on ``device`` (is_demo = True)."""
+    """All transitions of a dataset as one ``Batch`` on ``device`` (is_demo = True).
+
+    The last frame of an episode that ended because the simulation diverged (cause ``sim_unstable``) is dropped: its
+    next state is the one MuJoCo reset to, and bootstrapping from it would teach the critic a jump that never
+    happens.
+    """
     root = Path(root) if root is not None else default_root(repo_id or "")
     check_dataset(root, mode)
+    spec = observation_spec(mode)
     files = sorted((root / "data").glob("chunk-*/file-*.parquet"))
     cols = [F.STATE, F.NEXT_STATE, F.ACTION, F.REWARD, F.DONE, F.TRUNCATED, "episode_index", "index"]
+    have = set(pq.read_schema(files[0]).names) if files else set()
+    if "episode.cause" in have:
+        cols.append("episode.cause")
     if mode == "vision":
         cols.append(F.CLIP)
     table = pq.read_table(files, columns=cols)
@@ -87,24 +97,36 @@ def load_transitions(root: str | Path | None = None, *, repo_id: str | None = No
     done = _column(table, F.DONE, bool).reshape(-1)[order]
     truncated = _column(table, F.TRUNCATED, bool).reshape(-1)[order]
     episode = _column(table, "episode_index", np.int64)[order]
+    last = np.r_[episode[1:] != episode[:-1], True]
     if mode == "vision":
         clip = _column(table, F.CLIP, np.float32)[order]
-        start = np.r_[True, episode[1:] != episode[:-1]]
-        flare = flare_from_embeddings(clip, start)
+        flare = flare_from_episode_embeddings(clip, np.r_[True, episode[1:] != episode[:-1]])
         # The next frame's Flare is the next observation's; at an episode's last frame it is its own (documented).
-        last = np.r_[episode[1:] != episode[:-1], True]
         nxt = np.where(last, np.arange(len(flare)), np.arange(len(flare)) + 1)
-        obs = np.concatenate([state, flare], axis=1)
-        next_obs = np.concatenate([next_state, flare[nxt]], axis=1)
+        obs = spec.flatten({**_state_dict(state), "flare": flare})
+        next_obs = spec.flatten({**_state_dict(next_state), "flare": flare[nxt]})
     else:
         obs, next_obs = state, next_state
+    keep = np.ones(len(obs), dtype=bool)
+    if "episode.cause" in cols:
+        cause = np.asarray(table.column("episode.cause").to_pylist(), dtype=object)[order]
+        keep &= ~(last & (cause == "sim_unstable"))
+    if not keep.all():
+        log.info("dropped %d diverged-simulation end frames", int((~keep).sum()))
     dev = torch.device(device)
-    t = lambda a: torch.from_numpy(np.ascontiguousarray(a)).to(dev)  # noqa: E731
-    n = len(obs)
-    if obs.shape[1] != obs_dim(mode):
-        raise ReplayBufferError(f"built {obs.shape[1]}-d observations, the policy expects {obs_dim(mode)}")
-    return Batch(t(obs), t(action), t(reward), t(next_obs), t(done), t(truncated), torch.ones(n, dtype=torch.bool,
-                                                                                               device=dev))
+
+    def t(a: np.ndarray) -> torch.Tensor:
+        return torch.from_numpy(np.ascontiguousarray(a[keep])).to(dev)
+
+    if obs.shape[1] != spec.dim:
+        raise ReplayBufferError(f"built {obs.shape[1]}-d observations, the policy expects {spec.dim}")
+    return Batch(t(obs), t(action), t(reward), t(next_obs), t(done), t(truncated),
+                 torch.ones(int(keep.sum()), dtype=torch.bool, device=dev))
+
+
+def _state_dict(state: np.ndarray) -> dict[str, np.ndarray]:
+    """``observation.state`` columns split back into the spec's fields."""
+    return {k: state[:, sl] for k, sl in F.STATE_SLICES.items()}
 
 
 def fill_buffer(buffer: ReplayBuffer, demos: Batch) -> None:

@@ -22,7 +22,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--episodes", type=int, default=20)
     ap.add_argument("--seed", type=int, default=None, help="first evaluation seed (default: the disjoint eval seeds)")
     ap.add_argument("--out", type=Path, default=None)
-    ap.add_argument("--no-strip", action="store_true", help="skip the PNG strip (no rendering)")
+    ap.add_argument("--no-strip", action="store_true",
+                    help="skip the PNG strip (no rendering); the episodes then run in --envs parallel processes")
+    ap.add_argument("--envs", type=int, default=2, help="parallel evaluation env processes with --no-strip (2)")
+    ap.add_argument("--threads", type=int, default=None, help="torch threads of this process (default 1)")
     a = ap.parse_args(argv)
     try:
         if a.episodes < 1:
@@ -30,7 +33,7 @@ def main(argv: list[str] | None = None) -> int:
         from gpayn_policies.checkpoint import from_pretrained, resolve
         from gpayn_policies.evaluation import EVAL_SEED_BASE, evaluate_policy
         from gpayn_policies.train_config import TrainConfig
-        from gpayn_policies.trainer import make_env
+        from gpayn_policies.trainer import clip_encoder, make_envs, policy_observation
 
         path = resolve(a.checkpoint)
         agent, config = from_pretrained(path)
@@ -41,9 +44,14 @@ def main(argv: list[str] | None = None) -> int:
     except GpaynError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    env = make_env(cfg, render=not a.no_strip)
+    from gpayn_policies.threads import configure_threads
+
+    configure_threads(a.threads)
+    # the strip renders episode 0 in this process; otherwise the episodes run in parallel env processes
+    n_envs = 1 if not a.no_strip else max(1, min(a.envs, a.episodes))
+    env = make_envs(cfg, n_envs, processes=n_envs > 1, autoreset=False, render=not a.no_strip)
     frames: list | None = None if a.no_strip else []
-    ev = evaluate_policy(agent, env, a.episodes, config["obs_mode"],
+    ev = evaluate_policy(agent, env, a.episodes, policy_observation(cfg, clip_encoder(cfg)),
                          seed_base=EVAL_SEED_BASE if a.seed is None else a.seed, frames=frames)
     out = a.out or path / "eval"
     out.mkdir(parents=True, exist_ok=True)
@@ -56,7 +64,8 @@ def main(argv: list[str] | None = None) -> int:
         import numpy as np
         from PIL import Image
 
-        Image.fromarray(np.concatenate(frames[:8], axis=1)).save(out / "episode_strip.png")
+        pick = np.linspace(0, len(frames) - 1, min(8, len(frames))).round().astype(int)  # the whole episode
+        Image.fromarray(np.concatenate([frames[i] for i in pick], axis=1)).save(out / "episode_strip.png")
     print(f"{path}: success {ev.success_rate:.2f} [{ev.ci_low:.2f}, {ev.ci_high:.2f}] over {ev.episodes} episodes, "
           f"mean length {ev.mean_length:.0f}, mean steps to success {ev.mean_steps_to_success:.0f}")
     for o in ev.outcomes:

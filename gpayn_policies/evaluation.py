@@ -1,15 +1,16 @@
-"""Deterministic evaluation of a policy on the grasping env: success rate (with a Wilson interval), lengths."""
+"""Deterministic evaluation of a policy in parallel envs: success rate (with a Wilson interval), lengths, causes."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field
 
+import gymnasium as gym
 import numpy as np
 import torch
 
 from gpayn_policies.agent import SACAgent
-from gpayn_policies.observation import ObsMode, flatten
+from gpayn_policies.policy_obs import PolicyObservation
 
 EVAL_SEED_BASE = 1_000_000
 """Evaluation episodes use seeds EVAL_SEED_BASE + k, disjoint from training and demo seeds."""
@@ -44,24 +45,54 @@ class EvalResult:
         return d
 
 
-def evaluate_policy(agent: SACAgent, env, episodes: int, mode: ObsMode, seed_base: int = EVAL_SEED_BASE,  # noqa: ANN001
-                    frames: list | None = None) -> EvalResult:
-    """Run ``episodes`` deterministic episodes; if ``frames`` is a list, the first episode's renders go into it."""
-    outcomes = []
-    for k in range(episodes):
-        obs, _ = env.reset(seed=seed_base + k)
-        ret, length, done, info = 0.0, 0, False, {}
-        while not done:
-            with torch.no_grad():
-                action = agent.act(torch.from_numpy(flatten(obs, mode)), deterministic=True).cpu().numpy()
-            obs, reward, terminated, truncated, info = env.step(action)
-            ret += float(reward)
-            length += 1
-            done = terminated or truncated
-            if frames is not None and k == 0 and length % 25 == 1:
-                frames.append(env.render())
-        outcomes.append({"seed": seed_base + k, "success": bool(info.get("is_success")), "cause": info.get("cause"),
-                         "length": length, "return": ret})
+def evaluate_policy(agent: SACAgent, envs: gym.vector.VectorEnv, episodes: int, obs: PolicyObservation,
+                    seed_base: int = EVAL_SEED_BASE, frames: list | None = None) -> EvalResult:
+    """``episodes`` deterministic episodes (seeds ``seed_base + k``) spread over the envs of ``envs``.
+
+    ``envs`` must not auto-reset (``envs.make.vector_env(..., autoreset=False)``): each env that finishes an episode
+    is reset with the next seed, so the result depends on the seeds only, not on the number of envs. If ``frames``
+    is a list and the envs run in this process, renders of episode 0 (every 10th step) are appended to it.
+    """
+    n = envs.num_envs
+    slot_episode = np.full(n, -1)
+    slot_episode[: min(n, episodes)] = np.arange(min(n, episodes))
+    next_episode = min(n, episodes)
+    seeds = [seed_base + int(k) if k >= 0 else None for k in slot_episode]
+    raw, _ = envs.reset(seed=seeds)
+    flat = obs.reset(raw)
+    ret, length = np.zeros(n), np.zeros(n, dtype=np.int64)
+    outcomes: list[dict] = []
+    render_env = envs.envs[0] if frames is not None and hasattr(envs, "envs") else None
+    while (slot_episode >= 0).any():
+        with torch.no_grad():
+            action = agent.act(torch.from_numpy(flat), deterministic=True).cpu().numpy()
+        raw, reward, terminated, truncated, info = envs.step(action)
+        active = slot_episode >= 0
+        ret += np.where(active, reward, 0.0)
+        length += active
+        if render_env is not None and slot_episode[0] == 0 and length[0] % 10 == 1:
+            frames.append(render_env.render())
+        done = (terminated | truncated) & active
+        flat = obs.step(raw, done)[0]
+        if not done.any():
+            continue
+        reset_mask = np.zeros(n, dtype=bool)
+        for i in np.flatnonzero(done):
+            success = bool(info["is_success"][i]) if "is_success" in info else False
+            cause = str(info["cause"][i]) if "cause" in info else ("truncated" if truncated[i] else "terminated")
+            outcomes.append({"seed": seed_base + int(slot_episode[i]), "success": success, "cause": cause,
+                             "length": int(length[i]), "return": float(ret[i])})
+            ret[i], length[i] = 0.0, 0
+            if next_episode < episodes:
+                slot_episode[i], next_episode = next_episode, next_episode + 1
+                reset_mask[i] = True
+            else:
+                slot_episode[i] = -1
+        if reset_mask.any():
+            seeds = [seed_base + int(slot_episode[i]) if reset_mask[i] else None for i in range(n)]
+            raw, _ = envs.reset(seed=seeds, options={"reset_mask": reset_mask})
+            flat = np.where(reset_mask[:, None], obs.reset(raw, reset_mask), flat)
+    outcomes.sort(key=lambda o: o["seed"])
     wins = [o for o in outcomes if o["success"]]
     lo, hi = wilson_interval(len(wins), episodes)
     return EvalResult(episodes, len(wins) / max(episodes, 1), lo, hi,

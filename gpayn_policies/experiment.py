@@ -16,7 +16,6 @@ import argparse
 import base64
 import csv
 import json
-import os
 import subprocess
 import sys
 import time
@@ -41,11 +40,15 @@ def load_experiment(obj: str, generator: str, budget: str) -> dict:
     return exp
 
 
-def ensure_dataset(obj: str, generator: str, episodes: int, workers: int, seed: int, root: Path) -> Path:
-    """Collect (or top up / reuse) the demo dataset through the collection CLI."""
+def ensure_dataset(obj: str, generator: str, episodes: int, workers: int, seed: int, root: Path,
+                   clip: bool = False) -> Path:
+    """Collect (or top up / reuse) the demo dataset through the collection CLI (``clip``: with CLIP embeddings, which
+    vision-mode training needs)."""
     repo = f"local/{obj}__{generator}"
     cmd = [sys.executable, "-m", "gpayn_data.collect", "--repo", repo, "--root", str(root), "--object", obj,
            "--generator", generator, "--episodes", str(episodes), "--workers", str(workers), "--seed", str(seed)]
+    if clip:
+        cmd.append("--clip")
     if (root / "meta/info.json").is_file():
         cmd.append("--resume")
     proc = subprocess.run(cmd, text=True)
@@ -97,10 +100,12 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     try:
         exp = load_experiment(a.object, a.generator, a.budget)
+        from gpayn_policies.methods import available
+
         methods = [m for m in a.methods.split(",") if m]
-        bad = sorted(set(methods) - {"gpayn", "sac", "oerld", "awac"})
+        bad = sorted(set(methods) - set(available()))
         if bad:
-            raise GpaynError(f"unknown methods {bad}; valid choices: awac, gpayn, oerld, sac")
+            raise GpaynError(f"unknown methods {bad}; valid choices: {', '.join(available())}")
     except GpaynError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -111,7 +116,8 @@ def main(argv: list[str] | None = None) -> int:
     (out / "cards").mkdir(exist_ok=True)
     t0 = time.time()
     data_root = Path("datasets/local") / f"{a.object}__{a.generator}"
-    ensure_dataset(a.object, a.generator, b["demo_episodes"], b.get("workers", 1), seed, data_root)
+    ensure_dataset(a.object, a.generator, b["demo_episodes"], b.get("workers", 1), seed, data_root,
+                   clip=b["train"].get("obs") == "vision")
     from gpayn_data.metadata import episodes
 
     eps = episodes(root=data_root)
@@ -119,15 +125,18 @@ def main(argv: list[str] | None = None) -> int:
     demo_len = float(eps.loc[eps["success"].astype(bool), "length"].mean()) if eps["success"].any() else float("nan")
     collect_s = time.time() - t0
     train = dict(b["train"])
+    per_method = train.pop("methods", {}) or {}
     if a.steps:
         train["steps"] = a.steps
     runs: dict[str, Path] = {}
+    from gpayn_policies.methods import get as get_method
 
     def run_method(method: str) -> int:
         run = out / "runs" / method
         cfg = {**train, "method": method, "object": a.object, "generator": a.generator, "seed": seed,
-               "budget": a.budget, "output": str(run)}
-        if method != "sac":
+               "budget": a.budget, "output": str(run),
+               "sac": {**train.get("sac", {}), **per_method.get(method, {})}}
+        if get_method(method).demos != "none":
             cfg.update(dataset=f"local/{a.object}__{a.generator}", dataset_root=str(data_root))
         run.mkdir(parents=True, exist_ok=True)
         cfg_path = run / "experiment_train.yaml"
@@ -137,8 +146,7 @@ def main(argv: list[str] | None = None) -> int:
             cmd.append("--resume")
         runs[method] = run
         with (run / "train.log").open("w") as log:
-            return subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, env={**os.environ, "OMP_NUM_THREADS": "1"}
-                                  ).returncode
+            return subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT).returncode
 
     with ThreadPoolExecutor(max_workers=a.parallel or b.get("parallel_methods", 1)) as pool:
         codes = dict(zip(methods, pool.map(run_method, methods), strict=True))

@@ -19,8 +19,11 @@ from torch import Tensor, nn
 
 _LOG_2 = math.log(2.0)
 _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
-ATANH_CLIP = 1.0 - 1e-6
-"""Actions are clipped to +-ATANH_CLIP before atanh when the log-prob of a given (e.g. demo) action is needed."""
+ATANH_CLIP = 1.0 - 1e-3
+"""Given (e.g. demo) actions are clipped to +-ATANH_CLIP before atanh when their log-prob is needed. Scripted
+actions are often exactly +-1, where a squashed Gaussian has zero density: at 1 - 1e-6 each saturated dimension
+would add ~-13 nats of tanh correction plus a huge Gaussian term and dominate AWAC's weighted likelihood; at 1 - 1e-3
+(atanh = 3.8, within the policy's reach) the density and its gradient stay sane."""
 
 
 def init_fan_in_uniform_(tensor: Tensor, fan_in: int, generator: torch.Generator | None = None) -> Tensor:

@@ -14,18 +14,36 @@ from pathlib import Path
 
 from envs.errors import GpaynError
 
-FLAGS = {  # flag -> (config key, type)
-    "--method": ("method", str), "--dataset": ("dataset", str), "--dataset-root": ("dataset_root", str),
-    "--dataset-revision": ("dataset_revision", str), "--object": ("object", str), "--generator": ("generator", str),
-    "--obs": ("obs", str), "--steps": ("steps", int), "--eval-every": ("eval_every", int),
-    "--eval-episodes": ("eval_episodes", int), "--seed": ("seed", int), "--device": ("device", str),
-    "--output": ("output", str), "--num-envs": ("num_envs", int), "--budget": ("budget", str),
-    "--max-episode-steps": ("max_episode_steps", int), "--ik-failure-reward": ("ik_failure_reward", float),
+FLAGS = {  # flag -> (config key, type, help)
+    "--method": ("method", str, "registered method: {methods}"),
+    "--dataset": ("dataset", str, "demo dataset repo id, e.g. local/icub_sugar (methods that use demos)"),
+    "--dataset-root": ("dataset_root", str, "dataset folder (default datasets/<repo>)"),
+    "--dataset-revision": ("dataset_revision", str, "local-hub revision of the dataset (pulled once)"),
+    "--env": ("env", str, "Gymnasium env id (default gpayn/ICubGrasp-v0; any Box env, e.g. Pendulum-v1)"),
+    "--object": ("object", str, "YCB object of the grasping env (default 004_sugar_box)"),
+    "--generator": ("generator", str, "grasp generator: superquadric, vgn, true_pose"),
+    "--obs": ("obs", str, "observations: state (23-d) or vision (23-d + 2560-d CLIP/Flare, the paper's)"),
+    "--steps": ("steps", int, "online env steps (paper 5e6)"),
+    "--eval-every": ("eval_every", int, "env steps between evaluations and checkpoints"),
+    "--eval-episodes": ("eval_episodes", int, "deterministic episodes per evaluation"),
+    "--eval-envs": ("eval_envs", int, "parallel evaluation env processes (default 2)"),
+    "--seed": ("seed", int, "seed of the networks, sampling and training episodes"),
+    "--device": ("device", str, "cpu or cuda (learner and, in vision mode, CLIP)"),
+    "--threads": ("threads", int, "torch threads of the learner (default 1; printed at start)"),
+    "--output": ("output", str, "run folder (metrics, learning curve, checkpoints)"),
+    "--num-envs": ("num_envs", int, "training env processes (default 1)"),
+    "--budget": ("budget", str, "label on plots and cards: paper, cpu or custom"),
+    "--max-episode-steps": ("max_episode_steps", int, "episode cap (paper 2000)"),
+    "--ik-failure-reward": ("ik_failure_reward", float, "reward added when the IK fails"),
 }
-SAC_FLAGS = {"--hidden": ("hidden_sizes", lambda s: tuple(int(x) for x in s.split(","))),
-             "--batch-size": ("batch_size", int), "--train-freq": ("train_freq", int),
-             "--buffer-size": ("buffer_size", int), "--awac-offline-steps": ("awac_offline_steps", int),
-             "--lr": ("actor_lr", float)}
+SAC_FLAGS = {
+    "--hidden": ("hidden_sizes", lambda s: tuple(int(x) for x in s.split(",")), "hidden layer widths, e.g. 256,256"),
+    "--batch-size": ("batch_size", int, "transitions per gradient step (256)"),
+    "--train-freq": ("train_freq", int, "env steps between update rounds (10; AWAC 1)"),
+    "--buffer-size": ("buffer_size", int, "replay buffer capacity (1e6)"),
+    "--offline-steps": ("offline_steps", int, "AWAC: offline gradient steps on the demos (25000)"),
+    "--lr": ("actor_lr", float, "Adam learning rate of actor, critic and temperature (3e-4)"),
+}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -38,21 +56,24 @@ def build_config(argv: list[str] | None):  # noqa: ANN201
     from gpayn_policies.train_config import TrainConfig, load_config_file
 
     ap = _Parser(prog="python -m gpayn_policies.train", description=__doc__.splitlines()[0])
-    ap.add_argument("--config", default=None)
-    for flag, (_, typ) in {**FLAGS, **SAC_FLAGS}.items():
-        ap.add_argument(flag, type=str if typ is not int and typ is not float else typ, default=None)
-    ap.add_argument("--resume", action="store_true")
-    ap.add_argument("-v", "--verbose", action="store_true")
+    from gpayn_policies.methods import available
+
+    ap.add_argument("--config", default=None, help="YAML/JSON file with the same keys (+ a sac: section)")
+    for flag, (_, typ, text) in {**FLAGS, **SAC_FLAGS}.items():
+        ap.add_argument(flag, type=str if typ is not int and typ is not float else typ, default=None,
+                        help=text.format(methods=", ".join(available())))
+    ap.add_argument("--resume", action="store_true", help="continue the run in --output from its last checkpoint")
+    ap.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
     a = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO if a.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     data = load_config_file(a.config) if a.config else {}
-    for flag, (key, _) in FLAGS.items():
+    for flag, (key, _, _) in FLAGS.items():
         value = getattr(a, flag.lstrip("-").replace("-", "_"))
         if value is not None:
             data[key] = value
     sac = dict(data.get("sac", {}))
-    for flag, (key, typ) in SAC_FLAGS.items():
+    for flag, (key, typ, _) in SAC_FLAGS.items():
         value = getattr(a, flag.lstrip("-").replace("-", "_"))
         if value is not None:
             sac[key] = typ(value)

@@ -1,7 +1,7 @@
 """``TrainConfig``: everything a training run needs, loadable from a YAML/JSON file and overridable by CLI flags.
 
-Defaults are the paper's (state observations aside: ``obs: vision`` is the paper's setting). The SAC core's own
-hyperparameters live in the nested ``sac`` section (``gpayn_policies.config.SACConfig``).
+Defaults are the paper's (``obs: vision`` is the paper's setting). The method's own config (SAC core + its fields,
+``gpayn_policies.methods``) lives in the nested ``sac`` section; ``method`` picks which registered config it is.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Literal
 
+from gpayn_policies import methods
 from gpayn_policies.config import SACConfig
 from gpayn_policies.errors import PolicyConfigError
 
@@ -19,7 +20,11 @@ Budget = Literal["paper", "cpu", "custom"]
 
 @dataclass
 class TrainConfig:
-    method: Literal["sac", "gpayn", "oerld", "awac"] = "gpayn"
+    method: str = "gpayn"
+    """Registered method (``gpayn_policies.methods.available()``): sac, gpayn, oerld, awac."""
+    env: str = "gpayn/ICubGrasp-v0"
+    """Gymnasium env id. The iCub grasping env by default; any Box-observation/Box-action id (e.g. Pendulum-v1) runs
+    through the same loop (actions rescaled from [-1, 1]), which is how the SAC core is checked on a known task."""
     dataset: str | None = None
     """Demo dataset repo id (gpayn, oerld, awac); e.g. local/icub_sugar."""
     dataset_root: str | None = None
@@ -43,25 +48,31 @@ class TrainConfig:
     max_episode_steps: int = 2000
     ik_failure_reward: float = 0.0
     """Reward added when an episode ends by IK failure (paper: 0, no penalty)."""
+    eval_envs: int = 2
+    """Evaluation episodes run in this many parallel env processes (1: in the training process)."""
+    threads: int | None = None
+    """Torch intra-op threads of the learner; None picks 1 (env work runs in its own processes; see ``threads.py``)."""
     budget: Budget = "paper"
     """Label shown on plots and cards: "paper" (the paper's settings), "cpu" (reduced), or "custom"."""
     save_buffer_max_mb: float = 512.0
     """Replay buffers up to this size are saved with the training state, so a resume continues exactly."""
-    sac: SACConfig = field(default_factory=lambda: SACConfig(method="gpayn"))
+    sac: SACConfig | dict = field(default_factory=dict)
+    """The method's config (``GPAYNConfig`` for gpayn, ...); a dict is turned into it."""
 
     def __post_init__(self) -> None:
+        method = methods.get(self.method)  # unknown names: error listing the registry
         if isinstance(self.sac, dict):
-            sac = dict(self.sac)
-            if "hidden_sizes" in sac:
-                sac["hidden_sizes"] = tuple(sac["hidden_sizes"])
-            self.sac = SACConfig(**{**sac, "method": self.method})
+            self.sac = methods.make_config(self.method, **self.sac)
         elif self.sac.method != self.method:
-            self.sac = SACConfig(**{**asdict(self.sac), "method": self.method})
-        if self.method != "sac" and not self.dataset and not self.dataset_root:
+            fields_ = {k: v for k, v in asdict(self.sac).items() if k in {f.name for f in _fields(method)}}
+            self.sac = methods.make_config(self.method, **fields_)
+        if method.demos != "none" and not self.dataset and not self.dataset_root:
             raise PolicyConfigError(f"method {self.method!r} needs demonstrations: pass --dataset REPO_ID")
-        for name in ("steps", "eval_every", "eval_episodes", "num_envs", "max_episode_steps"):
+        for name in ("steps", "eval_every", "eval_episodes", "num_envs", "max_episode_steps", "eval_envs"):
             if getattr(self, name) < (0 if name == "eval_episodes" else 1):
                 raise PolicyConfigError(f"{name} must be positive, got {getattr(self, name)}")
+        if self.threads is not None and self.threads < 1:
+            raise PolicyConfigError(f"threads must be >= 1, got {self.threads}")
         if self.obs not in ("state", "vision"):
             raise PolicyConfigError(f"obs must be 'state' or 'vision', got {self.obs!r}")
         if self.device.startswith("cuda"):
@@ -70,9 +81,16 @@ class TrainConfig:
             if not torch.cuda.is_available():
                 raise PolicyConfigError("device 'cuda' requested but no CUDA device is available; use --device cpu")
 
+    @property
+    def is_grasp_env(self) -> bool:
+        from envs import ENV_ID
+
+        return self.env == ENV_ID
+
     def to_dict(self) -> dict:
         d = asdict(self)
-        d["sac"]["hidden_sizes"] = list(self.sac.hidden_sizes)
+        d["sac"] = self.sac.to_dict()
+        d["sac"].pop("method")
         return d
 
     @classmethod
@@ -81,11 +99,11 @@ class TrainConfig:
         unknown = sorted(set(data) - known)
         if unknown:
             raise PolicyConfigError(f"unknown config keys {unknown}; valid keys: {sorted(known)}")
-        sac_known = {f.name for f in fields(SACConfig)}
-        bad_sac = sorted(set(data.get("sac", {})) - sac_known)
-        if bad_sac:
-            raise PolicyConfigError(f"unknown sac keys {bad_sac}; valid keys: {sorted(sac_known)}")
         return cls(**data)
+
+
+def _fields(method: type[methods.Method]) -> tuple:
+    return fields(method.config_class)
 
 
 def load_config_file(path: str | Path) -> dict:

@@ -1,21 +1,29 @@
-"""Online training on the grasping env, read top to bottom (CleanRL style):
+"""The training loop of every method, read top to bottom (CleanRL style):
 
-1. build the env(s), the agent and the replay buffer; put the dataset's demonstrations where the method wants them
-   (G-PAYN: the agent buffer, oldest-first replacement; OERLD: a separate frozen buffer; AWAC: the agent buffer
-   after ``awac_offline_steps`` offline updates);
-2. act with the stochastic policy in ``num_envs`` envs, store transitions (terminated and truncated apart; the
-   true final observation of an auto-reset episode is kept), update on the method's schedule;
-3. every ``eval_every`` steps: deterministic evaluation, a metrics line (JSONL + CSV), the learning curve PNG, and a
-   checkpoint ``checkpoints/<step>/`` (``checkpoints/last`` points at the newest);
-4. on NaN/inf losses stop with a clear message; the last good checkpoint stays.
+1. threads, envs (``num_envs`` worker processes + ``eval_envs`` evaluation processes), the run (agent, buffers);
+   the dataset's demonstrations go where the method wants them; the method's offline steps (AWAC) run;
+2. each step: act with the stochastic policy on all envs, send the actions to the env processes, run the updates
+   that are due *while the envs simulate*, then store the transitions (terminated and truncated apart; the true
+   final observation of an auto-reset episode; a diverged-simulation step is never stored);
+3. every ``eval_every`` steps: deterministic evaluation in parallel envs, a metrics line (JSONL + CSV), the
+   learning-curve PNG and a checkpoint ``checkpoints/<step>/`` (``checkpoints/last`` points at the newest); the
+   training episodes then restart from seeds derived from the step, exactly as a ``--resume`` from that checkpoint
+   does, so an interrupted and resumed run equals an uninterrupted one bit for bit (the cut episode's transitions
+   stay in the buffer, each bootstrapping from its real next state);
+4. NaN/inf losses stop with a clear message; the last good checkpoint stays.
+
+Overlap: the update at step t samples transitions up to t-1 (the one being simulated is stored after it), i.e.
+the same schedule as a sequential loop shifted by one env step; on 2 cores the learner and the envs run side by side.
+The same loop trains on any Box env (``cfg.env``, e.g. Pendulum-v1), which is how the SAC core is checked.
 """
 
 from __future__ import annotations
 
-import csv
 import json
 import logging
 import time
+from collections import Counter
+from collections.abc import Callable
 from pathlib import Path
 
 import gymnasium as gym
@@ -23,39 +31,60 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from gpayn_policies import card, plots
-from gpayn_policies.agent import SACAgent
-from gpayn_policies.buffer import ReplayBuffer
-from gpayn_policies.checkpoint import load_training_state, save_pretrained
+from envs.make import vector_env
 from gpayn_policies.dataset_buffer import load_transitions
+from gpayn_policies.errors import NonFiniteLossError
 from gpayn_policies.evaluation import evaluate_policy
-from gpayn_policies.observation import flatten, obs_dim
+from gpayn_policies.policy_obs import PolicyObservation
+from gpayn_policies.run import METRICS_CSV, METRICS_JSONL, Run
+from gpayn_policies.threads import configure_threads
 from gpayn_policies.train_config import TrainConfig
 
 log = logging.getLogger(__name__)
 
-METRICS_JSONL, METRICS_CSV, CURVE_PNG = "metrics.jsonl", "metrics.csv", "learning_curve.png"
+StepHook = Callable[[np.ndarray], None]
 
 
-def make_env(cfg: TrainConfig, render: bool = False) -> gym.Env:
-    from envs import ICubGraspEnv
-
-    return ICubGraspEnv(object=cfg.object, grasp_generator=cfg.generator, obs_mode=cfg.obs,
-                        max_episode_steps=cfg.max_episode_steps, render_mode="rgb_array" if render else None,
-                        ik_failure_reward=cfg.ik_failure_reward)
-
-
-def _vector_env(cfg: TrainConfig) -> gym.vector.VectorEnv:
-    fns = [lambda: make_env(cfg) for _ in range(cfg.num_envs)]
-    mode = gym.vector.AutoresetMode.SAME_STEP
-    if cfg.num_envs == 1:
-        return gym.vector.SyncVectorEnv(fns, autoreset_mode=mode)
-    return gym.vector.AsyncVectorEnv(fns, autoreset_mode=mode, context="spawn")
+# --- building blocks ------------------------------------------------------------------------------------------------
+def env_kwargs(cfg: TrainConfig, render: bool = False) -> dict:
+    """Constructor options of one env process (vision envs send their images; CLIP runs batched here)."""
+    if not cfg.is_grasp_env:
+        return {}
+    return {"object": cfg.object, "grasp_generator": cfg.generator, "obs_mode": cfg.obs,
+            "max_episode_steps": cfg.max_episode_steps, "ik_failure_reward": cfg.ik_failure_reward,
+            "encode_clip": False, "render_mode": "rgb_array" if render else None}
 
 
-def _flat_batch(obs: dict[str, np.ndarray], mode: str) -> np.ndarray:
-    n = next(iter(obs.values())).shape[0]
-    return np.stack([flatten({k: v[i] for k, v in obs.items()}, mode) for i in range(n)])  # type: ignore[arg-type]
+def make_envs(cfg: TrainConfig, n: int, *, processes: bool, autoreset: bool, render: bool = False
+              ) -> gym.vector.VectorEnv:
+    return vector_env(cfg.env, n, processes=processes, autoreset=autoreset, **env_kwargs(cfg, render))
+
+
+def policy_observation(cfg: TrainConfig, clip: object | None) -> PolicyObservation:
+    from envs.observation import observation_spec
+
+    return PolicyObservation(observation_spec(cfg.obs) if cfg.is_grasp_env else None, clip)
+
+
+def clip_encoder(cfg: TrainConfig) -> object | None:
+    """CLIP on the training device, shared by the training and evaluation envs (vision mode only)."""
+    if not (cfg.is_grasp_env and cfg.obs == "vision"):
+        return None
+    from envs.perception.clip_flare import ClipEncoder
+
+    return ClipEncoder(device=cfg.device)
+
+
+def obs_layout(cfg: TrainConfig, envs: gym.vector.VectorEnv) -> tuple[int, int, list[str]]:
+    """(obs_dim, action_dim, observation names) of the policy."""
+    action_dim = int(np.prod(envs.single_action_space.shape))
+    if cfg.is_grasp_env:
+        from envs.observation import observation_spec
+
+        spec = observation_spec(cfg.obs)
+        return spec.dim, action_dim, list(spec.names)
+    dim = int(np.prod(envs.single_observation_space.shape))
+    return dim, action_dim, [f"obs.{i}" for i in range(dim)]
 
 
 def dataset_root(cfg: TrainConfig) -> Path:
@@ -72,114 +101,14 @@ def dataset_root(cfg: TrainConfig) -> Path:
     return Path(cfg.dataset_root) if cfg.dataset_root else default_root(cfg.dataset or "")
 
 
-class Trainer:
-    def __init__(self, cfg: TrainConfig) -> None:
-        self.cfg = cfg
-        self.out = Path(cfg.output)
-        self.device = torch.device(cfg.device)
-        self.obs_dim = obs_dim(cfg.obs)
-        torch.manual_seed(cfg.seed)
-        self.agent = SACAgent(self.obs_dim, 15, cfg.sac, device=self.device, seed=cfg.seed)
-        keep = cfg.method == "gpayn" and cfg.sac.demo_replacement == "keep_demos"
-        self.buffer = ReplayBuffer(cfg.sac.buffer_size, self.obs_dim, 15, device=self.device, keep_demos=keep)
-        self.demo_buffer: ReplayBuffer | None = None
-        self.sample_rng = torch.Generator(self.device).manual_seed(cfg.seed)
-        self.step = 0
-        self.history: list[dict] = []
-        self.dataset_info: dict = {}
-
-    # --- demonstrations ---------------------------------------------------------------------------------------
-    def load_demos(self) -> None:
-        if self.cfg.method == "sac":
-            return
-        root = dataset_root(self.cfg)
-        demos = load_transitions(root, mode=self.cfg.obs, device=self.device)
-        self.dataset_info = {"repo_id": self.cfg.dataset, "root": str(root), "revision": self.cfg.dataset_revision,
-                             "transitions": len(demos), "successful_demo_rate": _demo_success(root)}
-        if self.cfg.method == "oerld":
-            self.demo_buffer = ReplayBuffer(len(demos), self.obs_dim, 15, device=self.device)
-            self.demo_buffer.extend(demos)
-        else:
-            self.buffer.extend(demos)
-        log.info("loaded %d demo transitions from %s", len(demos), root)
-
-    # --- updates ------------------------------------------------------------------------------------------------
-    def update(self) -> dict:
-        cfg = self.cfg.sac
-        demo = self.demo_buffer.sample(cfg.oerld_demo_batch, self.sample_rng) if self.demo_buffer else None
-        return self.agent.update(self.buffer.sample(cfg.batch_size, self.sample_rng), demo)
-
-    # --- checkpoints ----------------------------------------------------------------------------------------------
-    def save(self, evaluation: dict | None, final: bool = False) -> Path:
-        ckpt = self.out / "checkpoints" / f"{self.step:09d}"
-        buf_mb = self.buffer.obs.element_size() * self.buffer.obs.numel() * 2 / 2**20
-        extra = {"step": self.step, "history": self.history, "sample_rng": self.sample_rng.get_state().tolist(),
-                 "dataset": self.dataset_info}
-        if buf_mb <= self.cfg.save_buffer_max_mb:
-            extra["buffer"] = self.buffer.state_tensors()
-        save_pretrained(self.agent, ckpt, obs_mode=self.cfg.obs, obs_names=_obs_names(self.cfg.obs),
-                        train_config=self.cfg.to_dict(), training_state=True, extra_state=extra)
-        if (self.out / CURVE_PNG).is_file():
-            (ckpt / CURVE_PNG).write_bytes((self.out / CURVE_PNG).read_bytes())
-        card.write_card(ckpt, self.cfg, self.history, evaluation, self.dataset_info, env_steps=self.step)
-        last = self.out / "checkpoints" / "last"
-        if last.is_symlink() or last.exists():
-            last.unlink()
-        last.symlink_to(ckpt.name)
-        return ckpt
-
-    def restore(self) -> bool:
-        last = self.out / "checkpoints" / "last"
-        if not last.exists():
-            return False
-        from gpayn_policies.checkpoint import from_pretrained
-
-        loaded, _ = from_pretrained(last.resolve(), device=self.device)
-        for name in ("actor", "critic", "critic_target"):
-            getattr(self.agent, name).load_state_dict(getattr(loaded, name).state_dict())
-        with torch.no_grad():
-            self.agent.log_alpha.copy_(loaded.log_alpha)
-        state = load_training_state(self.agent, last.resolve())
-        self.step = int(state["step"])
-        self.history = list(state["history"])
-        self.sample_rng.set_state(torch.tensor(state["sample_rng"], dtype=torch.uint8))
-        if state["buffer"]:
-            self.buffer.load_state_tensors(state["buffer"])
-        else:
-            log.warning("checkpoint has no replay buffer (too large to save): refilled from the dataset only")
-            self.buffer = ReplayBuffer(self.cfg.sac.buffer_size, self.obs_dim, 15, device=self.device)
-            self.load_demos()
-        log.info("resumed from %s at step %d", last.resolve(), self.step)
-        return True
-
-    # --- logging ----------------------------------------------------------------------------------------------------
-    def record(self, row: dict) -> None:
-        self.history.append(row)
-        with (self.out / METRICS_JSONL).open("a") as f:
-            f.write(json.dumps(row) + "\n")
-        with (self.out / METRICS_CSV).open("w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=list(self.history[-1]))
-            writer.writeheader()
-            writer.writerows({k: r.get(k) for k in self.history[-1]} for r in self.history)
-        plots.learning_curve(self.history, self.out / CURVE_PNG, title=_title(self.cfg))
-
-
-def _causes(outcomes: list[dict]) -> str:
-    """How the evaluation episodes ended, e.g. "ik_failure:7 success:3"."""
-    from collections import Counter
-
-    return " ".join(f"{k}:{v}" for k, v in sorted(Counter(str(o["cause"]) for o in outcomes).items()))
-
-
-def _title(cfg: TrainConfig) -> str:
-    budget = {"cpu": "CPU budget (reduced)", "paper": "paper budget", "custom": "custom budget"}[cfg.budget]
-    return f"{cfg.method} on {cfg.object} / {cfg.generator}, {cfg.obs} obs, {budget}"
-
-
-def _obs_names(mode: str) -> list[str]:
-    from gpayn_data.features import STATE_NAMES
-
-    return list(STATE_NAMES) + ([f"flare.{i}" for i in range(2560)] if mode == "vision" else [])
+def load_demos(run: Run) -> None:
+    cfg = run.cfg
+    root = dataset_root(cfg)
+    demos = load_transitions(root, mode=cfg.obs, device=run.device)
+    info = {"repo_id": cfg.dataset, "root": str(root), "revision": cfg.dataset_revision,
+            "transitions": len(demos), "successful_demo_rate": _demo_success(root)}
+    run.place_demos(demos, info)
+    log.info("loaded %d demo transitions from %s (%s)", len(demos), root, run.method.demos)
 
 
 def _demo_success(root: Path) -> float | None:
@@ -191,82 +120,142 @@ def _demo_success(root: Path) -> float | None:
         return None
 
 
-def train(cfg: TrainConfig) -> Path:
-    """Run (or resume) a training run; returns the final checkpoint folder."""
-    from gpayn_policies.errors import NonFiniteLossError
+def _title(cfg: TrainConfig) -> str:
+    budget = {"cpu": "CPU budget (reduced)", "paper": "paper budget", "custom": "custom budget"}[cfg.budget]
+    where = f"{cfg.object} / {cfg.generator}" if cfg.is_grasp_env else cfg.env
+    return f"{cfg.method} on {where}, {cfg.obs} obs, {budget}"
 
-    # Denormal floats (AWAC's weight decay drives unused weights towards 0) make CPU matmuls ~20x slower.
-    torch.set_flush_denormal(True)
-    t = Trainer(cfg)
-    t.out.mkdir(parents=True, exist_ok=True)
-    (t.out / "train_config.json").write_text(json.dumps(cfg.to_dict(), indent=2))
-    resumed = cfg.resume and t.restore()
+
+def _causes(outcomes: list[dict]) -> str:
+    """How the evaluation episodes ended, e.g. "ik_failure:7 success:3"."""
+    return " ".join(f"{k}:{v}" for k, v in sorted(Counter(str(o["cause"]) for o in outcomes).items()))
+
+
+def _final_flags(infos: dict, key: str, n: int, default: object) -> np.ndarray:
+    final = infos.get("final_info", {})
+    return np.asarray(final.get(key, np.full(n, default)))
+
+
+def _episode_seeds(cfg: TrainConfig, step: int) -> list[int]:
+    return [cfg.seed * 1_000_003 + step + i for i in range(cfg.num_envs)]
+
+
+# --- the loop -----------------------------------------------------------------------------------------------------
+def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
+    """Run (or resume) a training run; returns the final checkpoint folder. ``on_step(actions)`` sees every action
+    batch sent to the envs (the throughput benchmark replays them without learning)."""
+    threads = configure_threads(cfg.threads)
+    torch.set_flush_denormal(True)  # denormal weights (AWAC's weight decay) make CPU matmuls ~20x slower
+    out = Path(cfg.output)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "train_config.json").write_text(json.dumps(cfg.to_dict(), indent=2))
+
+    envs = make_envs(cfg, cfg.num_envs, processes=True, autoreset=True)
+    n_eval = max(1, min(cfg.eval_envs, cfg.eval_episodes))
+    eval_envs = make_envs(cfg, n_eval, processes=n_eval > 1, autoreset=False)
+    clip = clip_encoder(cfg)
+    train_obs, eval_obs = policy_observation(cfg, clip), policy_observation(cfg, clip)
+    obs_dim, action_dim, names = obs_layout(cfg, envs)
+    run = Run(cfg, obs_dim, action_dim, names)
+    log.warning("%s: %s; torch threads %d (learner), %d env + %d eval processes", cfg.method, run.method.describe(),
+                threads, cfg.num_envs, n_eval if n_eval > 1 else 0)
+
+    # 1. demonstrations and offline steps (or the state of an interrupted run)
+    resumed = cfg.resume and run.restore()
     if not resumed:
         for stale in (METRICS_JSONL, METRICS_CSV):
-            (t.out / stale).unlink(missing_ok=True)
-        t.load_demos()
-        if cfg.method == "awac":
-            for _ in tqdm(range(cfg.sac.awac_offline_steps), desc="awac offline", unit="upd", dynamic_ncols=True):
-                t.update()
-    last = t.out / "checkpoints" / "last"
-    if resumed and t.step >= cfg.steps:
-        log.warning("%s already reached %d steps; nothing to train", t.out, t.step)
+            (out / stale).unlink(missing_ok=True)
+        if run.method.uses_demos:
+            load_demos(run)
+        for _ in tqdm(range(run.method.offline_steps), desc=f"{cfg.method} offline", unit="upd", dynamic_ncols=True,
+                      disable=not run.method.offline_steps):
+            run.update()
+    elif run.method.demos == "separate_buffer" or run.needs_demos:
+        load_demos(run)
+    last = out / "checkpoints" / "last"
+    if resumed and run.step >= cfg.steps:
+        log.warning("%s already reached %d steps; nothing to train", out, run.step)
+        envs.close()
+        eval_envs.close()
         return last.resolve()
-    envs = _vector_env(cfg)
-    eval_env = make_env(cfg)
-    every, n_updates = cfg.sac.update_schedule
-    obs, _ = envs.reset(seed=[cfg.seed * 1000 + t.step + i for i in range(cfg.num_envs)])
-    obs_flat = _flat_batch(obs, cfg.obs)
-    bar = tqdm(total=cfg.steps, initial=t.step, unit="step", desc=cfg.method, dynamic_ncols=True)
-    episodes, successes, t0, steps0 = 0, 0, time.perf_counter(), t.step
-    next_eval = (t.step // cfg.eval_every + 1) * cfg.eval_every
+
+    every, n_updates = run.method.schedule
+    raw, _ = envs.reset(seed=_episode_seeds(cfg, run.step))
+    obs = train_obs.reset(raw)
+    bar = tqdm(total=cfg.steps, initial=run.step, unit="step", desc=cfg.method, dynamic_ncols=True)
+    episodes = successes = 0
+    t0, steps0 = time.perf_counter(), run.step
+    timing = Counter()  # seconds per phase
+    next_eval = (run.step // cfg.eval_every + 1) * cfg.eval_every
     metrics: dict = {}
+    ckpt = last
     try:
-        while t.step < cfg.steps:
-            with torch.no_grad():
-                actions = t.agent.act(torch.from_numpy(obs_flat)).cpu().numpy()
-            next_obs, rewards, terms, truncs, infos = envs.step(actions)
-            next_flat = _flat_batch(next_obs, cfg.obs)
-            real_next = next_flat.copy()
+        while run.step < cfg.steps:
+            # 2. act, simulate (while updating), store
+            tic = time.perf_counter()
+            if run.step < cfg.sac.learning_starts:
+                actions = np.random.default_rng(cfg.seed + run.step).uniform(-1, 1, (cfg.num_envs, action_dim))
+            else:
+                actions = run.agent.act(torch.from_numpy(obs)).cpu().numpy()
+            actions = actions.astype(np.float32)
+            if on_step is not None:
+                on_step(actions)
+            envs.step_async(actions)
+            tac = time.perf_counter()
+            timing["act"] += tac - tic
+            due = (run.step + cfg.num_envs) // every - run.step // every
+            if run.step >= cfg.sac.learning_starts and len(run.buffer) >= cfg.sac.batch_size:
+                for _ in range(due * n_updates):
+                    metrics = run.update()
+            tic = time.perf_counter()
+            timing["update"] += tic - tac
+            raw, rewards, terms, truncs, infos = envs.step_wait()
+            tac = time.perf_counter()
+            timing["env_wait"] += tac - tic
             done = terms | truncs
+            next_obs, final = train_obs.step(raw, done, infos.get("final_obs") if done.any() else None)
+            real_next = next_obs.copy()
+            keep = np.ones(cfg.num_envs, dtype=bool)
             if done.any():
-                final = infos["final_obs"]
-                for i in np.nonzero(done)[0]:
-                    real_next[i] = flatten(final[i], cfg.obs)
-                    episodes += 1
-                    successes += bool(infos["final_info"]["is_success"][i])
-            t.buffer.add_batch(torch.from_numpy(obs_flat), torch.from_numpy(actions.astype(np.float32)),
-                               torch.from_numpy(rewards.astype(np.float32)), torch.from_numpy(real_next),
-                               torch.from_numpy(terms), torch.from_numpy(truncs))
-            obs_flat = next_flat
-            before = t.step
-            t.step += cfg.num_envs
-            rounds = t.step // every - before // every
-            if len(t.buffer) >= cfg.sac.batch_size:
-                for _ in range(rounds * n_updates):
-                    metrics = t.update()
+                real_next[done] = final
+                causes = _final_flags(infos, "cause", cfg.num_envs, "")
+                keep &= causes != "sim_unstable"  # MuJoCo reset the state: no transition to learn from
+                episodes += int(done.sum())
+                successes += int((_final_flags(infos, "is_success", cfg.num_envs, False) & done).sum())
+            run.buffer.add_batch(obs[keep], actions[keep], rewards[keep].astype(np.float32), real_next[keep],
+                                 terms[keep], truncs[keep])
+            obs = next_obs
+            run.step += cfg.num_envs
+            timing["store"] += time.perf_counter() - tac
             bar.update(cfg.num_envs)
-            sps = (t.step - steps0) / max(time.perf_counter() - t0, 1e-9)
+            sps = (run.step - steps0) / max(time.perf_counter() - t0, 1e-9)
             bar.set_postfix(sps=f"{sps:.0f}", eps=episodes, success=f"{successes}/{episodes}", refresh=False)
-            if t.step >= next_eval or t.step >= cfg.steps:
-                ev = evaluate_policy(t.agent, eval_env, cfg.eval_episodes, cfg.obs)
-                row = {"step": t.step, "updates": t.agent.num_updates, "success_rate": ev.success_rate,
+
+            # 3. evaluate, record, checkpoint
+            if run.step >= next_eval or run.step >= cfg.steps:
+                tic = time.perf_counter()
+                ev = evaluate_policy(run.agent, eval_envs, cfg.eval_episodes, eval_obs)
+                timing["eval"] += time.perf_counter() - tic
+                row = {"step": run.step, "updates": run.agent.num_updates, "success_rate": ev.success_rate,
                        "ci_low": ev.ci_low, "ci_high": ev.ci_high, "mean_length": ev.mean_length,
                        "mean_steps_to_success": ev.mean_steps_to_success, "eval_return": ev.mean_return,
                        "train_episodes": episodes, "train_success": successes / max(episodes, 1),
-                       "eval_causes": _causes(ev.outcomes),
-                       "steps_per_s": sps, "wall_s": time.perf_counter() - t0, "alpha": t.agent.alpha,
+                       "eval_causes": _causes(ev.outcomes), "steps_per_s": sps,
+                       "wall_s": time.perf_counter() - t0, "alpha": run.agent.alpha,
+                       **{f"time_{k}_s": v for k, v in timing.items()},
                        **{k: float(v) for k, v in dict(metrics).items()}}
-                t.record(row)
-                bar.write(f"step {t.step}: eval success {ev.success_rate:.2f} [{ev.ci_low:.2f}, {ev.ci_high:.2f}] "
-                          f"over {ev.episodes}, mean length {ev.mean_length:.0f}, {sps:.0f} steps/s")
-                ckpt = t.save(ev.to_dict())
+                run.record(row, _title(cfg))
+                bar.write(f"step {run.step}: eval success {ev.success_rate:.2f} [{ev.ci_low:.2f}, {ev.ci_high:.2f}]"
+                          f" over {ev.episodes}, mean length {ev.mean_length:.0f}, {sps:.0f} steps/s")
+                ckpt = run.save(ev.to_dict())
                 next_eval += cfg.eval_every
+                if run.step < cfg.steps:  # restart the episodes from seeds, as a resume from this checkpoint does
+                    raw, _ = envs.reset(seed=_episode_seeds(cfg, run.step))
+                    obs = train_obs.reset(raw)
     except NonFiniteLossError as exc:
-        bar.close()
         raise NonFiniteLossError(exc.losses, exc.update) from None
     finally:
         bar.close()
         envs.close()
-        eval_env.close()
+        eval_envs.close()
     return ckpt

@@ -17,8 +17,8 @@ budgets:
       eval_episodes: 5
       device: cuda
       max_episode_steps: 2000
-      sac: {hidden_sizes: [1024, 1024], batch_size: 256, train_freq: 10, buffer_size: 1000000,
-            awac_offline_steps: 25000}
+      sac: {hidden_sizes: [1024, 1024], batch_size: 256, buffer_size: 1000000}
+      methods: {awac: {offline_steps: 25000}}
   cpu:
     demo_episodes: 40
     workers: 2
@@ -30,5 +30,5 @@ budgets:
       eval_episodes: 10
       device: cpu
       max_episode_steps: 1000
-      sac: {hidden_sizes: [256, 256], batch_size: 256, train_freq: 10, buffer_size: 200000,
-            awac_offline_steps: 5000}
+      sac: {hidden_sizes: [256, 256], batch_size: 256, buffer_size: 200000}
+      methods: {awac: {offline_steps: 5000}}

@@ -1,4 +1,4 @@
-"""CLIP ViT-B/32 image embeddings (open-clip-torch) and the reference's Flare stacking of t, t-1, t-2.
+"""CLIP ViT-B/32 image embeddings (open-clip-torch); the Flare stacking of t, t-1, t-2 is in ``flare.py``.
 
 Weights, in order: an explicit file, the ``GPAYN_CLIP_WEIGHTS`` file, the usual open_clip "openai" download
 (skipped when ``HF_HUB_OFFLINE=1`` or the hub is unreachable), else the same architecture with random weights.
@@ -18,11 +18,13 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from envs.perception.flare import EMBED_DIM, FLARE_DIM, FlareStack
+
+__all__ = ["ARCH", "EMBED_DIM", "FLARE_DIM", "ClipEncoder", "FlareStack"]
+
 log = logging.getLogger(__name__)
 
 ARCH = "ViT-B-32"
-EMBED_DIM = 512
-FLARE_DIM = 5 * EMBED_DIM
 _MEAN = (0.48145466, 0.4578275, 0.40821073)
 _STD = (0.26862954, 0.26130258, 0.27577711)
 
@@ -90,25 +92,3 @@ class ClipEncoder:
         if images.ndim == 3:
             images = images[None]
         return self.model.encode_image(self.preprocess(images)).float().cpu().numpy()
-
-
-class FlareStack:
-    """Flare feature of the last three embeddings: [f_{t-2}, f_{t-2} - f_{t-1}, f_{t-1}, f_{t-1} - f_t, f_t].
-
-    Differences are previous minus current, as in the reference; at reset the stack is [f0, 0, f0, 0, f0].
-    """
-
-    def __init__(self) -> None:
-        self._f: list[np.ndarray] = []
-
-    def reset(self, f0: np.ndarray) -> np.ndarray:
-        self._f = [f0.copy(), f0.copy()]
-        zero = np.zeros_like(f0)
-        return np.concatenate([f0, zero, f0, zero, f0]).astype(np.float32)
-
-    def push(self, f: np.ndarray) -> np.ndarray:
-        if not self._f:
-            raise RuntimeError("FlareStack.push before reset")
-        f2, f1 = self._f
-        self._f = [f1, f.copy()]
-        return np.concatenate([f2, f2 - f1, f1, f1 - f, f]).astype(np.float32)

@@ -11,12 +11,13 @@ import torch
 from gpayn_policies.agent import SACAgent
 from gpayn_policies.config import SACConfig
 from gpayn_policies.errors import NonFiniteLossError, PolicyConfigError
+from gpayn_policies.methods import make_config
 
 from .conftest import ACTION_DIM, OBS_DIM, make_batch
 
 
 def _agent(cfg: SACConfig, method: str = "sac", **overrides) -> SACAgent:
-    return SACAgent(OBS_DIM, ACTION_DIM, dataclasses.replace(cfg, method=method, **overrides), seed=0)
+    return SACAgent(OBS_DIM, ACTION_DIM, make_config(method, **{**dataclasses.asdict(cfg), **overrides}), seed=0)
 
 
 def _snapshot(module: torch.nn.Module) -> list[torch.Tensor]:
@@ -87,16 +88,18 @@ def test_non_finite_loss_raises_with_the_loss_names(tiny_cfg: SACConfig) -> None
 
 
 def test_oerld_needs_a_demo_batch_and_other_methods_refuse_one(tiny_cfg: SACConfig) -> None:
-    with pytest.raises(PolicyConfigError, match="'oerld' needs a demo_batch"):
+    with pytest.raises(PolicyConfigError, match="'oerld' needs a demo_batch of 32 rows"):
         _agent(tiny_cfg, "oerld").update(make_batch(16))
     with pytest.raises(PolicyConfigError, match="'gpayn' takes no demo_batch"):
         _agent(tiny_cfg, "gpayn").update(make_batch(16), make_batch(4))
+    with pytest.raises(PolicyConfigError, match="'awac' takes no demo_batch"):
+        _agent(tiny_cfg, "awac").update(make_batch(16), make_batch(4))
 
 
 def test_oerld_bc_pulls_the_policy_towards_demo_actions(tiny_cfg: SACConfig) -> None:
     demo = make_batch(32, seed=5)
     demo = dataclasses.replace(demo, action=torch.full_like(demo.action, 0.8))
-    agent = _agent(tiny_cfg, "oerld", oerld_bc_weight=100.0, actor_lr=1e-3)
+    agent = _agent(tiny_cfg, "oerld", bc_weight=100.0, actor_lr=1e-3)
     start = agent.act(demo.obs, deterministic=True)
     for i in range(30):
         agent.update(make_batch(16, seed=i), demo)
@@ -147,3 +150,21 @@ def test_metrics_read_as_floats_and_keep_their_tensors(tiny_cfg: SACConfig) -> N
     assert {"critic_loss", "actor_loss", "alpha_loss", "alpha", "entropy", "q_mean"} <= set(metrics)
     assert isinstance(metrics["critic_loss"], float)
     assert metrics.tensors()["critic_loss"].item() == pytest.approx(metrics["critic_loss"])
+
+
+def test_awac_actor_loss_sums_over_the_batch_like_d3rlpy(tiny_cfg: SACConfig) -> None:
+    """Doubling the batch (same rows twice) doubles d3rlpy's summed loss; a mean would keep it."""
+    batch = make_batch(16)
+    twice = batch.cat(batch)
+    small = _agent(tiny_cfg, "awac").update(batch)["actor_loss"]
+    big = _agent(tiny_cfg, "awac").update(twice)["actor_loss"]
+    assert big == pytest.approx(2 * small, rel=0.2)  # the policy sample inside the advantage differs slightly
+
+
+def test_saturated_demo_actions_have_a_bounded_log_prob(tiny_cfg: SACConfig) -> None:
+    agent = _agent(tiny_cfg, "awac")
+    obs = torch.randn(4, OBS_DIM)
+    at_one = agent.actor.log_prob(obs, torch.ones(4, ACTION_DIM))
+    near_one = agent.actor.log_prob(obs, torch.full((4, ACTION_DIM), 0.999))
+    torch.testing.assert_close(at_one, near_one)  # clipped to 1 - 1e-3 before atanh
+    assert torch.isfinite(at_one).all() and (at_one > -60 * ACTION_DIM).all()

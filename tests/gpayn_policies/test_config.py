@@ -15,24 +15,15 @@ def test_defaults_are_the_paper_values() -> None:
     assert cfg.hidden_sizes == (1024, 1024) and cfg.target_entropy == -15.0 and cfg.initial_alpha == 1.0
     assert (cfg.train_freq, cfg.gradient_steps, cfg.total_steps) == (10, 1, 5_000_000)
     assert (cfg.log_std_min, cfg.log_std_max) == (-20.0, 2.0)
-    assert cfg.oerld_bc_weight == pytest.approx(1 / 3e-4)
-    assert (cfg.oerld_demo_batch, cfg.awac_lambda, cfg.awac_offline_steps) == (32, 0.3, 25_000)
 
 
 def test_target_entropy_none_means_minus_action_dim() -> None:
     assert SACConfig(target_entropy=None).resolved_target_entropy(15) == -15.0
 
 
-def test_update_schedule_is_one_per_step_for_awac_online() -> None:
-    assert SACConfig().update_schedule == (10, 1)
-    assert SACConfig(method="awac", awac_updates_per_step=2).update_schedule == (1, 2)
-
-
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"method": "td3"}, "method must be one of 'sac', 'gpayn', 'oerld', 'awac'"),
-        ({"demo_replacement": "lifo"}, "demo_replacement must be one of"),
         ({"gamma": 1.5}, r"gamma must be in \(0, 1\]"),
         ({"actor_lr": 0.0}, "actor_lr must be > 0"),
         ({"batch_size": 256.0}, "batch_size must be an int"),
@@ -40,7 +31,6 @@ def test_update_schedule_is_one_per_step_for_awac_online() -> None:
         ({"hidden_sizes": ()}, "hidden_sizes must be a non-empty tuple"),
         ({"log_std_min": 3.0}, r"log_std_min \(3.0\) must be below log_std_max"),
         ({"learning_starts": -1}, "learning_starts must be an int >= 0"),
-        ({"oerld_bc_weight": -1.0}, "oerld_bc_weight must be a finite number >= 0"),
     ],
 )
 def test_invalid_values_name_the_field(kwargs: dict, message: str) -> None:

@@ -6,8 +6,7 @@ import math
 
 import pytest
 import torch
-
-from gpayn_policies.losses import awac, oerld, sac
+from gpayn_policies.methods import awac, oerld, sac
 
 GAMMA = 0.99
 
@@ -88,11 +87,11 @@ def test_awac_weights_are_batch_size_times_normalised_exp_advantage() -> None:
     assert weights.mean().item() == pytest.approx(1.0)
 
 
-def test_awac_actor_loss_is_weighted_negative_log_likelihood_without_weight_gradient() -> None:
+def test_awac_actor_loss_is_summed_weighted_negative_log_likelihood_without_weight_gradient() -> None:
     log_prob = torch.tensor([-1.0, -3.0], requires_grad=True)
     weights = torch.tensor([1.5, 0.5], requires_grad=True)
     loss = awac.actor_loss(log_prob, weights)
-    assert loss.item() == pytest.approx(-(1.5 * -1.0 + 0.5 * -3.0) / 2)
+    assert loss.item() == pytest.approx(-(1.5 * -1.0 + 0.5 * -3.0))  # d3rlpy sums over the batch
     loss.backward()
     assert weights.grad is None
-    torch.testing.assert_close(log_prob.grad, torch.tensor([-0.75, -0.25]))
+    torch.testing.assert_close(log_prob.grad, torch.tensor([-1.5, -0.5]))

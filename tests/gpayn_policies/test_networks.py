@@ -7,7 +7,7 @@ import math
 import torch
 import torch.nn.functional as F
 
-from gpayn_policies.networks import SquashedGaussianActor, TwinCritic
+from gpayn_policies.networks import ATANH_CLIP, SquashedGaussianActor, TwinCritic
 
 from .conftest import ACTION_DIM, OBS_DIM
 
@@ -60,7 +60,10 @@ def test_actor_sample_log_prob_matches_log_prob_of_the_same_action() -> None:
     obs = torch.randn(64, OBS_DIM)
     sample = actor.sample(obs, torch.Generator().manual_seed(1))
     assert sample.action.abs().max() < 1
-    torch.testing.assert_close(actor.log_prob(obs, sample.action), sample.log_prob, atol=2e-3, rtol=1e-4)
+    inside = (sample.action.abs() < ATANH_CLIP).all(dim=-1)  # beyond the clip log_prob scores the clipped action
+    assert inside.sum() > 50
+    torch.testing.assert_close(actor.log_prob(obs, sample.action)[inside], sample.log_prob[inside], atol=2e-3,
+                               rtol=1e-4)
 
 
 def test_actor_log_prob_matches_change_of_variables_with_torch_distributions() -> None:

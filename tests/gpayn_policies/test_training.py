@@ -65,7 +65,27 @@ def test_dataset_contract_mismatch_is_a_clear_error(demos: Path, tmp_path: Path)
         check_dataset(demos, "vision")
 
 
-def test_train_cli_writes_checkpoints_cards_and_resumes(demos: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize("method", ["gpayn", "sac", "oerld", "awac"])
+def test_every_method_trains_through_the_cli_loop(method: str, demos: Path, tmp_path: Path) -> None:
+    out = tmp_path / method
+    args = ["--method", method, "--steps", "40", "--eval-every", "40", "--output", str(out), "--train-freq", "5",
+            *TINY]
+    if method != "sac":
+        args += ["--dataset", "local/sugar", "--dataset-root", str(demos)]
+    if method == "awac":
+        args += ["--offline-steps", "3"]
+    assert train_main(args) == 0
+    row = json.loads((out / "metrics.jsonl").read_text().splitlines()[-1])
+    # every 5 steps once the agent buffer holds a batch (32 rows; SAC and OERLD start it empty); AWAC: + offline
+    expected_updates = {"sac": 2, "oerld": 2, "awac": 3 + 8}.get(method, 8)
+    assert row["step"] == 40 and row["updates"] == expected_updates
+    card = ((out / "checkpoints" / "last") / "README.md").read_text()
+    assert f"method: \"{method}\"" in card and "gradient step every 5 env steps" in card
+    if method == "oerld":
+        assert "bc_loss" in row and "q_filter_rate" in row
+
+
+def test_train_cli_writes_checkpoints_cards_and_refuses_to_overwrite(demos: Path, tmp_path: Path) -> None:
     out = tmp_path / "run"
     args = ["--method", "gpayn", "--dataset", "local/sugar", "--dataset-root", str(demos), "--steps", "60",
             "--eval-every", "30", "--output", str(out), *TINY]
@@ -79,11 +99,30 @@ def test_train_cli_writes_checkpoints_cards_and_resumes(demos: Path, tmp_path: P
     card = (last / "README.md").read_text()
     assert "success_rate: " + json.dumps(rows[-1]["success_rate"]) in card and "CPU budget" in card
     assert "local/sugar" in card and "env_steps: 60" in card
-    # Refuses to overwrite, resumes on request and continues the step count.
     assert train_main(args) == 2
-    assert train_main([*args[:7], "90", *args[8:], "--resume"]) == 0
-    rows = [json.loads(x) for x in (out / "metrics.jsonl").read_text().splitlines()]
-    assert [r["step"] for r in rows] == [30, 60, 90]
+
+
+@pytest.mark.parametrize("method", ["gpayn", "oerld"])
+def test_interrupted_and_resumed_run_equals_an_uninterrupted_one(method: str, demos: Path, tmp_path: Path) -> None:
+    """Train 60 steps; separately train 30, stop, resume to 60: identical weights, buffer and metrics."""
+    def args(out: Path, steps: int) -> list[str]:
+        return ["--method", method, "--dataset", "local/sugar", "--dataset-root", str(demos), "--steps", str(steps),
+                "--eval-every", "30", "--output", str(out), "--train-freq", "3", *TINY]
+
+    assert train_main(args(tmp_path / "straight", 60)) == 0
+    assert train_main(args(tmp_path / "resumed", 30)) == 0
+    assert train_main([*args(tmp_path / "resumed", 60), "--resume"]) == 0
+    a, _ = from_pretrained(tmp_path / "straight")
+    b, _ = from_pretrained(tmp_path / "resumed")
+    for name in ("actor", "critic", "critic_target"):
+        for (k, x), y in zip(getattr(a, name).state_dict().items(), getattr(b, name).state_dict().values(),
+                             strict=True):
+            assert torch.equal(x, y), f"{name}.{k}"
+    rows = [[json.loads(x) for x in (tmp_path / r / "metrics.jsonl").read_text().splitlines()]
+            for r in ("straight", "resumed")]
+    keys = ("step", "updates", "success_rate", "eval_return", "critic_loss", "actor_loss")
+    assert [[r.get(k) for k in keys] for r in rows[0]] == [[r.get(k) for k in keys] for r in rows[1]]
+    assert rows[0][-1]["updates"] > 0
 
 
 @pytest.mark.parametrize(("argv", "needle"), [
@@ -96,6 +135,16 @@ def test_train_cli_bad_input_exits_2(argv: list[str], needle: str, capsys, tmp_p
     assert train_main([*argv, "--output", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0]
+
+
+def test_pendulum_runs_through_the_same_loop(tmp_path: Path) -> None:
+    out = tmp_path / "pendulum"
+    assert train_main(["--env", "Pendulum-v1", "--method", "sac", "--obs", "state", "--steps", "300", "--eval-every",
+                       "300", "--eval-episodes", "2", "--hidden", "32,32", "--batch-size", "32", "--output", str(out),
+                       "--budget", "custom"]) == 0
+    row = json.loads((out / "metrics.jsonl").read_text().splitlines()[-1])
+    assert row["step"] == 300 and row["updates"] == 30 and row["eval_causes"] == "truncated:2"
+    assert row["mean_length"] == 200 and row["eval_return"] < 0
 
 
 def test_save_load_gives_identical_actions_and_strict_refusal(tmp_path: Path) -> None:

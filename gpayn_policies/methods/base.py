@@ -1,0 +1,85 @@
+"""What a method is: a config (SAC core + its own fields), where demonstrations go, an update schedule and a loss.
+
+The training loop and the agent only talk to this interface; a new method is one module that subclasses ``Method``
+and registers itself (``gpayn_policies.methods.register``), e.g.::
+
+    @register
+    class MyMethod(SAC):
+        name = "mine"
+        config_class = MyConfig
+        def actor_objective(self, agent, policy, q_pi, alpha, batch, n_demo): ...
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, ClassVar, Literal
+
+from torch import Tensor
+
+from gpayn_policies.buffer import Batch
+from gpayn_policies.config import SACConfig
+
+if TYPE_CHECKING:
+    from gpayn_policies.agent import SACAgent
+
+DemoPlacement = Literal["none", "agent_buffer", "separate_buffer"]
+
+
+class Method:
+    """A learning method on the shared SAC core. Subclasses set the class attributes and implement ``update``."""
+
+    name: ClassVar[str]
+    """Registry name (``--method``)."""
+    config_class: ClassVar[type[SACConfig]] = SACConfig
+    demos: ClassVar[DemoPlacement] = "none"
+    """Where the dataset's transitions go: nowhere, into the agent's replay buffer, or into a separate frozen one."""
+    summary: ClassVar[str] = ""
+    """One line for ``--method`` help and cards."""
+
+    def __init__(self, cfg: SACConfig) -> None:
+        if not isinstance(cfg, self.config_class):
+            raise TypeError(f"method {self.name!r} needs a {self.config_class.__name__}, got {type(cfg).__name__}")
+        self.cfg = cfg
+
+    # --- data and schedule (the loop reads these) ---------------------------------------------------------------
+    @property
+    def uses_demos(self) -> bool:
+        return self.demos != "none"
+
+    @property
+    def keep_demos(self) -> bool:
+        """Protect the demo rows of the agent buffer from being overwritten."""
+        return False
+
+    @property
+    def demo_batch_size(self) -> int:
+        """Rows sampled from the separate demo buffer per update (0: none)."""
+        return 0
+
+    @property
+    def offline_steps(self) -> int:
+        """Gradient steps on the demonstrations alone before online training."""
+        return 0
+
+    @property
+    def schedule(self) -> tuple[int, int]:
+        """(env steps between update rounds, gradient steps per round) of online training."""
+        return self.cfg.train_freq, self.cfg.gradient_steps
+
+    @property
+    def actor_weight_decay(self) -> float:
+        """Adam (coupled) weight decay of the actor."""
+        return 0.0
+
+    def describe(self) -> str:
+        """The schedule as the card states it."""
+        every, n = self.schedule
+        text = f"{n} gradient step{'s' if n > 1 else ''} every {every} env step{'s' if every > 1 else ''}"
+        if self.offline_steps:
+            text = f"{self.offline_steps} offline gradient steps on the demos, then {text}"
+        return text
+
+    # --- learning -----------------------------------------------------------------------------------------------
+    def update(self, agent: SACAgent, batch: Batch, demo_batch: Batch | None) -> dict[str, Tensor]:
+        """One gradient step of every network on ``batch`` (+ ``demo_batch``); returns detached 0-d metrics."""
+        raise NotImplementedError

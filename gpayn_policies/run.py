@@ -1,0 +1,124 @@
+"""``Run``: everything a training run owns between two env steps, and how it is saved and restored.
+
+The agent, the replay buffer (and OERLD's demo buffer), the sampling RNG, the step counter and the evaluation
+history. ``save`` writes ``checkpoints/<step>/`` (weights, configs, card, training state) and points
+``checkpoints/last`` at it; ``restore`` loads ``last`` so that ``--resume`` continues where the run stopped.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+from pathlib import Path
+
+import torch
+
+from gpayn_policies import card, methods, plots
+from gpayn_policies.agent import SACAgent
+from gpayn_policies.buffer import Batch, ReplayBuffer
+from gpayn_policies.checkpoint import from_pretrained, load_training_state, save_pretrained
+from gpayn_policies.train_config import TrainConfig
+
+log = logging.getLogger(__name__)
+
+METRICS_JSONL, METRICS_CSV, CURVE_PNG = "metrics.jsonl", "metrics.csv", "learning_curve.png"
+
+
+class Run:
+    """State of one training run in ``cfg.output``."""
+
+    def __init__(self, cfg: TrainConfig, obs_dim: int, action_dim: int, obs_names: list[str]) -> None:
+        self.cfg = cfg
+        self.out = Path(cfg.output)
+        self.device = torch.device(cfg.device)
+        self.obs_dim, self.action_dim, self.obs_names = obs_dim, action_dim, obs_names
+        torch.manual_seed(cfg.seed)
+        self.agent = SACAgent(obs_dim, action_dim, cfg.sac, device=self.device, seed=cfg.seed)
+        self.method: methods.Method = self.agent.method
+        self.buffer = self._new_buffer()
+        self.demo_buffer: ReplayBuffer | None = None
+        self.sample_rng = torch.Generator(self.device).manual_seed(cfg.seed)
+        self.step = 0
+        self.history: list[dict] = []
+        self.dataset_info: dict = {}
+
+    def _new_buffer(self) -> ReplayBuffer:
+        return ReplayBuffer(self.cfg.sac.buffer_size, self.obs_dim, self.action_dim, device=self.device,
+                            keep_demos=self.method.keep_demos)
+
+    # --- demonstrations -------------------------------------------------------------------------------------------
+    def place_demos(self, demos: Batch, info: dict) -> None:
+        """Put the dataset's transitions where the method wants them."""
+        self.dataset_info = info
+        if self.method.demos == "separate_buffer":
+            self.demo_buffer = ReplayBuffer(len(demos), self.obs_dim, self.action_dim, device=self.device)
+            self.demo_buffer.extend(demos)
+        elif self.method.demos == "agent_buffer":
+            self.buffer.extend(demos)
+
+    # --- one gradient step ------------------------------------------------------------------------------------------
+    def update(self) -> dict:
+        n_demo = self.method.demo_batch_size
+        demo = self.demo_buffer.sample(n_demo, self.sample_rng) if n_demo else None
+        return self.agent.update(self.buffer.sample(self.cfg.sac.batch_size, self.sample_rng), demo)
+
+    # --- metrics ----------------------------------------------------------------------------------------------------
+    def record(self, row: dict, title: str) -> None:
+        self.history.append(row)
+        with (self.out / METRICS_JSONL).open("a") as f:
+            f.write(json.dumps(row) + "\n")
+        with (self.out / METRICS_CSV).open("w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(row))
+            writer.writeheader()
+            writer.writerows({k: r.get(k) for k in row} for r in self.history)
+        plots.learning_curve(self.history, self.out / CURVE_PNG, title=title)
+
+    # --- checkpoints ----------------------------------------------------------------------------------------------
+    def save(self, evaluation: dict | None) -> Path:
+        ckpt = self.out / "checkpoints" / f"{self.step:09d}"
+        buf_mb = self.buffer.obs.element_size() * self.buffer.obs.numel() * 2 / 2**20
+        extra = {"step": self.step, "history": self.history, "sample_rng": self.sample_rng.get_state().tolist(),
+                 "dataset": self.dataset_info}
+        if buf_mb <= self.cfg.save_buffer_max_mb:
+            extra["buffer"] = self.buffer.state_tensors()
+        save_pretrained(self.agent, ckpt, obs_mode=self.cfg.obs, obs_names=self.obs_names,
+                        train_config=self.cfg.to_dict(), training_state=True, extra_state=extra)
+        if (self.out / CURVE_PNG).is_file():
+            (ckpt / CURVE_PNG).write_bytes((self.out / CURVE_PNG).read_bytes())
+        card.write_card(ckpt, self.cfg, self.history, evaluation, self.dataset_info, env_steps=self.step,
+                        schedule=self.method.describe())
+        last = self.out / "checkpoints" / "last"
+        if last.is_symlink() or last.exists():
+            last.unlink()
+        last.symlink_to(ckpt.name)
+        return ckpt
+
+    def restore(self) -> bool:
+        """Load ``checkpoints/last`` (weights, optimizers, RNGs, counters, buffer); False if there is none.
+
+        Returns True with ``needs_demos`` set when the buffer was too large to be saved: the caller refills it from
+        the dataset.
+        """
+        last = self.out / "checkpoints" / "last"
+        self.needs_demos = False
+        if not last.exists():
+            return False
+        loaded, _ = from_pretrained(last.resolve(), device=self.device)
+        for name in ("actor", "critic", "critic_target"):
+            getattr(self.agent, name).load_state_dict(getattr(loaded, name).state_dict())
+        with torch.no_grad():
+            self.agent.log_alpha.copy_(loaded.log_alpha)
+        state = load_training_state(self.agent, last.resolve())
+        self.step = int(state["step"])
+        self.history = list(state["history"])
+        self.dataset_info = dict(state.get("dataset") or {})
+        self.sample_rng.set_state(torch.tensor(state["sample_rng"], dtype=torch.uint8))
+        if state["buffer"]:
+            self.buffer.load_state_tensors(state["buffer"])
+        else:
+            log.warning("checkpoint has no replay buffer (too large to save): refilled from the dataset only")
+            self.buffer = self._new_buffer()
+            self.needs_demos = True
+        log.info("resumed from %s at step %d", last.resolve(), self.step)
+        return True
