@@ -41,18 +41,10 @@ def state_ds(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.fixture(scope="module")
 def image_ds(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from envs import ICubGraspEnv
-    from gpayn_data import recorder
-
-    def short_env(object_name: str, generator: str, *, images: bool, clip: bool) -> ICubGraspEnv:
-        return ICubGraspEnv(object=object_name, grasp_generator=generator, include_images=images,
-                            max_episode_steps=IMAGE_STEPS)
 
     root = tmp_path_factory.mktemp("viz") / "images"
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(recorder, "make_env", short_env)
-        rc = collect.main(["--repo", IMAGE_REPO, "--root", str(root), "--generator", "true_pose", "--episodes", "2",
-                           "--images"])
+    rc = collect.main(["--repo", IMAGE_REPO, "--root", str(root), "--generator", "true_pose", "--episodes", "2",
+                       "--images", "--max-episode-steps", str(IMAGE_STEPS)])
     assert rc == 0
     return root
 

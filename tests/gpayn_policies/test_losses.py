@@ -6,6 +6,7 @@ import math
 
 import pytest
 import torch
+
 from gpayn_policies.methods import awac, oerld, sac
 
 GAMMA = 0.99

@@ -143,7 +143,7 @@ def test_pendulum_runs_through_the_same_loop(tmp_path: Path) -> None:
                        "300", "--eval-episodes", "2", "--hidden", "32,32", "--batch-size", "32", "--output", str(out),
                        "--budget", "custom"]) == 0
     row = json.loads((out / "metrics.jsonl").read_text().splitlines()[-1])
-    assert row["step"] == 300 and row["updates"] == 30 and row["eval_causes"] == "truncated:2"
+    assert row["step"] == 300 and row["updates"] == 27 and row["eval_causes"] == "truncated:2"  # from step 32
     assert row["mean_length"] == 200 and row["eval_return"] < 0
 
 
