@@ -203,3 +203,80 @@ def test_two_env_processes_with_auto_reset(tmp_path: Path) -> None:
     assert train_main(args) == 0
     row = json.loads((out / "metrics.jsonl").read_text().splitlines()[-1])
     assert row["step"] == 60 and row["train_episodes"] >= 2  # 30 steps per env, cap 20: >= 1 reset each
+
+
+def test_diverged_simulation_steps_are_never_stored(tmp_path: Path) -> None:
+    from safetensors.torch import load_file
+
+    out = tmp_path / "div"
+    assert train_main(["--env", "tests.gpayn_policies.diverging_env:Diverging-v0", "--method", "sac", "--obs", "state",
+                       "--steps", "20", "--eval-every", "20", "--eval-episodes", "1", "--hidden", "8,8",
+                       "--batch-size", "4", "--output", str(out), "--budget", "custom"]) == 0
+    state = load_file((out / "checkpoints" / "last" / "training_state" / "optimizers.safetensors").resolve())
+    next_obs = state["buffer.next_obs"]
+    assert len(next_obs) == 16  # 20 steps, every 5th diverged
+    assert float(next_obs.max()) <= 4.0  # no row bootstraps from the blown-up state
+
+
+def test_warm_start_drops_the_last_frame_of_a_diverged_episode(demos: Path, tmp_path: Path) -> None:
+    import shutil
+
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    bad = tmp_path / "diverged"
+    shutil.copytree(demos, bad)
+    files = sorted((bad / "data").glob("*/*.parquet"))
+    for f in files:
+        table = pq.read_table(f)
+        cause = ["sim_unstable" if e == 0 else c for e, c in zip(table.column("episode_index").to_pylist(),
+                                                                  table.column("episode.cause").to_pylist(),
+                                                                  strict=True)]
+        table = table.set_column(table.schema.get_field_index("episode.cause"), "episode.cause", pa.array(cause))
+        pq.write_table(table, f)
+    full, dropped = load_transitions(demos), load_transitions(bad)
+    assert len(dropped) == len(full) - 1
+    n0 = int(pq.read_table(files, columns=["episode_index"]).column("episode_index").to_numpy().tolist().count(0))
+    torch.testing.assert_close(dropped.obs[: n0 - 1], full.obs[: n0 - 1])
+    torch.testing.assert_close(dropped.obs[n0 - 1:], full.obs[n0:])
+
+
+def _random_policy_return(episodes: int, seed: int) -> float:
+    import gymnasium as gym
+
+    env = gym.make("Pendulum-v1")
+    env.action_space.seed(seed)
+    returns = []
+    for i in range(episodes):
+        env.reset(seed=seed + 10_000 + i)
+        total, done = 0.0, False
+        while not done:
+            _, reward, terminated, truncated, _ = env.step(env.action_space.sample())
+            total += float(reward)
+            done = terminated or truncated
+        returns.append(total)
+    return float(np.mean(returns))
+
+
+@pytest.mark.slow
+def test_sac_learns_pendulum_through_the_training_loop(tmp_path: Path) -> None:
+    """2 x 256 nets, one update per step, lr 1e-3 (the RL-zoo Pendulum setting); full: 6000 steps to > -300.
+
+    GPAYN_REDUCED=1: 3000 steps, and the deterministic policy must beat a uniform-random one by 400.
+    """
+    reduced = os.environ.get("GPAYN_REDUCED") == "1"
+    steps = 3000 if reduced else 6000
+    out = tmp_path / "pendulum"
+    config = tmp_path / "pendulum.yaml"
+    config.write_text(json.dumps({"sac": {"learning_starts": 500, "target_entropy": None, "critic_lr": 1e-3,
+                                          "alpha_lr": 1e-3}}))
+    assert train_main(["--config", str(config), "--env", "Pendulum-v1", "--method", "sac", "--obs", "state",
+                       "--steps", str(steps), "--eval-every", str(steps), "--eval-episodes", "5", "--hidden",
+                       "256,256", "--train-freq", "1", "--lr", "1e-3", "--output", str(out),
+                       "--budget", "custom"]) == 0
+    row = json.loads((out / "metrics.jsonl").read_text().splitlines()[-1])
+    assert row["updates"] == steps - 500
+    if reduced:
+        assert row["eval_return"] > _random_policy_return(5, seed=0) + 400, row["eval_return"]
+    else:
+        assert row["eval_return"] > -300, row["eval_return"]
