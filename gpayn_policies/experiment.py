@@ -57,6 +57,21 @@ def ensure_dataset(obj: str, generator: str, episodes: int, workers: int, seed: 
     return root
 
 
+def train_config(budget: dict, method: str, obj: str, generator: str, seed: int, budget_name: str, run: Path,
+                 data_root: Path) -> dict:
+    """The training config of one method in one budget: the budget's ``train`` section, its shared ``sac`` options
+    and the method's own overrides (``methods: {awac: {...}}``)."""
+    from gpayn_policies.methods import get as get_method
+
+    train = dict(budget["train"])
+    per_method = train.pop("methods", {}) or {}
+    cfg = {**train, "method": method, "object": obj, "generator": generator, "seed": seed, "budget": budget_name,
+           "output": str(run), "sac": {**train.get("sac", {}), **per_method.get(method, {})}}
+    if get_method(method).demos != "none":
+        cfg.update(dataset=f"local/{obj}__{generator}", dataset_root=str(data_root))
+    return cfg
+
+
 def steps_to_reach(history: list[dict], target: float) -> int | None:
     for h in history:
         if h["success_rate"] >= target:
@@ -124,20 +139,13 @@ def main(argv: list[str] | None = None) -> int:
     demo_rate = float(eps["success"].mean())
     demo_len = float(eps.loc[eps["success"].astype(bool), "length"].mean()) if eps["success"].any() else float("nan")
     collect_s = time.time() - t0
-    train = dict(b["train"])
-    per_method = train.pop("methods", {}) or {}
     if a.steps:
-        train["steps"] = a.steps
+        b = {**b, "train": {**b["train"], "steps": a.steps}}
     runs: dict[str, Path] = {}
-    from gpayn_policies.methods import get as get_method
 
     def run_method(method: str) -> int:
         run = out / "runs" / method
-        cfg = {**train, "method": method, "object": a.object, "generator": a.generator, "seed": seed,
-               "budget": a.budget, "output": str(run),
-               "sac": {**train.get("sac", {}), **per_method.get(method, {})}}
-        if get_method(method).demos != "none":
-            cfg.update(dataset=f"local/{a.object}__{a.generator}", dataset_root=str(data_root))
+        cfg = train_config(b, method, a.object, a.generator, seed, a.budget, run, data_root)
         run.mkdir(parents=True, exist_ok=True)
         cfg_path = run / "experiment_train.yaml"
         cfg_path.write_text(yaml.safe_dump(cfg))
