@@ -21,6 +21,7 @@ IK reachability check is returned.
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -116,26 +117,94 @@ def _radial_distance(local: np.ndarray, axes: np.ndarray, eps: np.ndarray) -> np
 
 def _support(v: np.ndarray, axes: np.ndarray, eps: np.ndarray) -> float:
     """Support function: the superquadric is the unit ball of nested p-norms (p = 2/e), so its support function is
-    the dual nested norm with q = 2 / (2 - e)."""
-    e1, e2 = eps
+    the dual nested norm with q = 2 / (2 - e). (Scalar arithmetic: the fit calls it at every evaluation.)"""
+    e1, e2 = float(eps[0]), float(eps[1])
     q1, q2 = 2.0 / (2.0 - e1), 2.0 / (2.0 - e2)
-    w = np.abs(np.asarray(v) * axes)
-    s = max(w.max(), 1e-12)  # scale out to avoid overflow for large q
-    w = w / s
-    inner = (w[0] ** q2 + w[1] ** q2) ** (1.0 / q2)
-    return float(s * (inner ** q1 + w[2] ** q1) ** (1.0 / q1))
+    w0, w1, w2 = (abs(float(t)) for t in np.asarray(v) * axes)
+    s = max(w0, w1, w2, 1e-12)  # scale out to avoid overflow for large q
+    w0, w1, w2 = w0 / s, w1 / s, w2 / s
+    inner = (w0**q2 + w1**q2) ** (1.0 / q2)
+    return s * (inner**q1 + w2**q1) ** (1.0 / q1)
 
 
 # --- fitting -------------------------------------------------------------------------------------------------------
 
+_DENSE_VOXELS = 1 << 22
+"""Largest voxel grid over the cloud's bounding box that is counted densely; wider clouds are sorted instead."""
+
+
 def _voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:
-    """One point (the mean) per occupied voxel, so densely imaged faces do not outweigh oblique ones."""
+    """One point (the mean) per occupied voxel, so densely imaged faces do not outweigh oblique ones.
+
+    The voxels come out in the lexicographic order of their integer coordinates (that of ``np.unique(..., axis=0)``),
+    the sums in point order: an object's cloud is counted on the dense grid over its bounding box.
+    """
     keys = np.floor(points / voxel).astype(np.int64)
-    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
-    inverse = inverse.ravel()
-    sums = np.zeros((len(counts), 3))
-    np.add.at(sums, inverse, points)
+    lo = np.array([keys[:, 0].min(), keys[:, 1].min(), keys[:, 2].min()])
+    dims = np.array([keys[:, 0].max(), keys[:, 1].max(), keys[:, 2].max()]) - lo + 1
+    if float(dims[0]) * float(dims[1]) * float(dims[2]) <= _DENSE_VOXELS:
+        keys -= lo
+        flat = (keys[:, 0] * dims[1] + keys[:, 1]) * dims[2] + keys[:, 2]
+        size = int(dims[0] * dims[1] * dims[2])
+        counts = np.bincount(flat, minlength=size)
+        occupied = np.flatnonzero(counts)
+        counts = counts[occupied]
+        sums = np.column_stack([np.bincount(flat, weights=points[:, k], minlength=size)[occupied] for k in range(3)])
+    else:
+        _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+        inverse = inverse.ravel()
+        sums = np.column_stack([np.bincount(inverse, weights=points[:, k], minlength=len(counts)) for k in range(3)])
     return sums / counts[:, None]
+
+
+def _rotvec_matrix(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation matrix of a rotation vector and its right Jacobian ``J``: ``R(v + dv) ~ R(v) Exp(J dv)``."""
+    x, y, z = float(v[0]), float(v[1]), float(v[2])
+    theta2 = x * x + y * y + z * z
+    theta = math.sqrt(theta2)
+    if theta < 1e-4:  # series of the coefficients below
+        s, c, t = 1.0 - theta2 / 6.0, 0.5 - theta2 / 24.0, 1.0 / 6.0 - theta2 / 120.0
+    else:
+        sin = math.sin(theta)
+        s, c, t = sin / theta, (1.0 - math.cos(theta)) / theta2, (theta - sin) / (theta2 * theta)
+    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    k2 = k @ k
+    eye = np.eye(3)
+    return eye + s * k + c * k2, eye - c * k + t * k2
+
+
+def _xlogx(x: float) -> float:
+    return x * math.log(x) if x > 0.0 else 0.0
+
+
+def _support_grad(v: np.ndarray, axes: np.ndarray, eps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Gradients of ``_support(v, axes, eps)`` with respect to ``v``, ``axes`` and ``eps``."""
+    e1, e2 = float(eps[0]), float(eps[1])
+    q1, q2 = 2.0 / (2.0 - e1), 2.0 / (2.0 - e2)
+    v0, v1, v2 = float(v[0]), float(v[1]), float(v[2])
+    a0, a1, a2 = float(axes[0]), float(axes[1]), float(axes[2])
+    w0, w1, w2 = abs(v0 * a0), abs(v1 * a1), abs(v2 * a2)
+    s = max(w0, w1, w2, 1e-12)
+    w0, w1, w2 = w0 / s, w1 / s, w2 / s
+    u = w0**q2 + w1**q2
+    inner = u ** (1.0 / q2)
+    t = inner**q1 + w2**q1
+    sup = t ** (1.0 / q1)  # of the scaled w: the support is homogeneous of degree 1 in w
+    # dS/dw is homogeneous of degree 0: the same for the scaled w.
+    d_inner = (inner / sup) ** (q1 - 1.0)
+    dw2 = (w2 / sup) ** (q1 - 1.0)
+    if inner > 0.0:
+        dw0, dw1 = d_inner * (w0 / inner) ** (q2 - 1.0), d_inner * (w1 / inner) ** (q2 - 1.0)
+        d_inner_dq2 = inner * (-math.log(u) / q2**2 + (_xlogx(w0**q2) + _xlogx(w1**q2)) / (q2 * q2 * u))
+    else:
+        dw0 = dw1 = d_inner_dq2 = 0.0
+    # dS/dq from the logarithmic derivatives, then dq/de = 2 / (2 - e)^2.
+    ds_dq1 = sup * (-math.log(t) / q1**2 + (_xlogx(inner**q1) + _xlogx(w2**q1)) / (q1 * q1 * t))
+    ds_dv = np.array([math.copysign(dw0 * a0, v0) if v0 else 0.0, math.copysign(dw1 * a1, v1) if v1 else 0.0,
+                      math.copysign(dw2 * a2, v2) if v2 else 0.0])
+    ds_da = np.array([dw0 * abs(v0), dw1 * abs(v1), dw2 * abs(v2)])
+    ds_de = np.array([s * ds_dq1 * 2.0 / (2.0 - e1) ** 2, s * d_inner * d_inner_dq2 * 2.0 / (2.0 - e2) ** 2])
+    return ds_dv, ds_da, ds_de
 
 
 def footprint_rectangle(xy: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
@@ -180,12 +249,6 @@ def _pca_box(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return mean + rot @ ((lo + hi) / 2.0), rot, (hi - lo) / 2.0
 
 
-def _soft_l1(r: np.ndarray, scale: float) -> np.ndarray:
-    """Residuals whose squares are the soft-L1 loss: quadratic below ``scale``, linear above (outlier tolerant)."""
-    z = r / scale
-    return np.sign(r) * scale * np.sqrt(2.0 * (np.sqrt(1.0 + z * z) - 1.0))
-
-
 @dataclass(frozen=True)
 class FitSettings:
     """Weights of the fit's terms (defaults tuned on the proxies' renders and the YCB meshes)."""
@@ -212,67 +275,231 @@ def _axis_variants(init: tuple[np.ndarray, np.ndarray, np.ndarray]) -> list[tupl
     return [(center, rot[:, perm], axes[perm]) for perm in ([0, 1, 2], [1, 2, 0], [2, 0, 1])]
 
 
-def _fit_from(points: np.ndarray, init: tuple[np.ndarray, np.ndarray, np.ndarray], table_z: float | None,
-              resting: bool, cfg: FitSettings) -> tuple[Superquadric, float]:
-    """One least-squares run. A resting object only turns about the vertical (it lies on a face); otherwise the
-    rotation is free. Parameters: centre (3), rotation (1 yaw or 3 rotation-vector), semi-axes (3), exponents (2)."""
+def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Column-wise cross product of two (3, n) arrays (``np.cross`` on rows is slower on these small arrays)."""
+    out = np.empty_like(a)
+    np.multiply(a[1], b[2], out=out[0])
+    out[0] -= a[2] * b[1]
+    np.multiply(a[2], b[0], out=out[1])
+    out[1] -= a[0] * b[2]
+    np.multiply(a[0], b[1], out=out[2])
+    out[2] -= a[1] * b[0]
+    return out
+
+
+class _FitProblem:
+    """The residuals of one least-squares run and their analytic Jacobian (``residuals``, ``jacobian``).
+
+    Parameters ``x``: centre (3), rotation (1 yaw about the world vertical for a resting object, applied before
+    ``rot0``; otherwise a 3 rotation vector applied after it), semi-axes (3), exponents (2). Residuals: the weighted
+    soft-L1 radial distance of each point, the 6 extent terms, the size prior and the table terms (2 if resting, 1
+    if only kept above the table, none without a table).
+
+    Rotation derivatives: ``R^T dR/dtheta_m = [w_m]x`` (the skew matrix of ``w_m``), with ``w = R^T z`` for the yaw
+    and the columns of the rotation vector's right Jacobian otherwise. So a point's local coordinates
+    ``L = R^T (p - c)`` move by ``dL/dtheta_m = L x w_m``, the local vertical ``v = R^T z`` by ``v x w_m``. Arrays
+    over the points are (3, n), so that each coordinate is one contiguous row; the points are kept in homogeneous
+    coordinates (4, n) so that one small matrix product moves them to the local frame.
+    """
+
+    def __init__(self, points_h: np.ndarray, rot0: np.ndarray, table_z: float | None, resting: bool,
+                 top_z: float, cfg: FitSettings) -> None:
+        self.points_h, self.rot0, self.table_z, self.resting, self.top_z, self.cfg = (points_h, rot0, table_z,
+                                                                                       resting, top_z, cfg)
+        self.n_rot = 1 if resting else 3
+        self.root_n = math.sqrt(points_h.shape[1])
+        self.n_extra = 7 + (0 if table_z is None else 2 if resting else 1)
+        self._x: np.ndarray | None = None
+        self._state: tuple = ()
+
+    def unpack(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Centre, rotation, rotation derivative axes ``w`` (3, n_rot), semi-axes, exponents."""
+        if self.resting:
+            c, s = math.cos(x[3]), math.sin(x[3])
+            rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ self.rot0
+            w = rot[2][:, None]
+        else:
+            rv, w = _rotvec_matrix(x[3:6])
+            rot = self.rot0 @ rv
+        n = self.n_rot
+        return x[:3], rot, w, x[3 + n:6 + n], x[6 + n:8 + n]
+
+    def _evaluate(self, x: np.ndarray) -> tuple:
+        if self._x is not None and (x == self._x).all():
+            return self._state
+        cfg = self.cfg
+        c, rot, w, a, e = self.unpack(x)
+        e1, e2 = float(e[0]), float(e[1])
+        to_local = np.empty((3, 4))
+        to_local[:, :3] = rot.T
+        to_local[:, 3] = -(rot.T @ c)
+        local = to_local @ self.points_h
+        # The radial distance of _radial_distance, through logarithms that the Jacobian reuses.
+        to_local /= a[:, None]
+        q = np.abs(to_local @ self.points_h)
+        q += 1e-12
+        log_q = np.log(q)
+        q_xy = log_q[:2] * (2.0 / e2)
+        np.exp(q_xy, out=q_xy)
+        xy = q_xy[0] + q_xy[1]
+        log_xy = np.log(xy)
+        f_xy = np.exp(log_xy * (e2 / e1))
+        f_z = np.exp(log_q[2] * (2.0 / e1))
+        f = f_xy + f_z
+        log_f = np.log(f)
+        g = np.exp(log_f * (-e1 / 2.0))
+        norm = local * local
+        norm = norm[0] + norm[1] + norm[2]
+        np.sqrt(norm, out=norm)
+        d = norm - norm * g
+        weight = np.where(d > 0.0, cfg.outside_weight, 1.0)
+        # Soft-L1 of the weighted distance u: a residual whose square is 2 scale^2 (h - 1), h = sqrt(1 + (u/scale)^2),
+        # quadratic below the scale and linear above (outlier tolerant); u sqrt(2 / (h + 1)) has no cancellation.
+        u = weight * d
+        h = u * (1.0 / cfg.robust_scale)
+        h *= h
+        h += 1.0
+        np.sqrt(h, out=h)
+        n = len(u)
+        res = np.empty(n + self.n_extra)
+        r = res[:n]
+        np.add(h, 1.0, out=r)
+        np.divide(2.0, r, out=r)
+        np.sqrt(r, out=r)
+        r *= u
+        # The superquadric reaches exactly a_i along its axis i: it may not reach past the cloud there.
+        over = res[n:n + 6]
+        np.subtract(a, local.max(axis=1), out=over[:3])
+        np.add(a, local.min(axis=1), out=over[3:])
+        over -= cfg.extent_tolerance
+        np.maximum(over, 0.0, out=over)
+        over *= cfg.extent_weight * self.root_n
+        res[n + 6] = cfg.size_prior * self.root_n * (a[0] + a[1] + a[2])
+        if self.table_z is not None:
+            sup = _support(rot[2], a, e)  # the support along R^T z, the same along -R^T z
+            gap = float(c[2]) - sup - self.table_z
+            if self.resting:
+                # Resting object: span from the table to the top of the cloud.
+                res[n + 7] = cfg.table_weight * self.root_n * gap
+                res[n + 8] = cfg.table_weight * self.root_n * (float(c[2]) + sup - self.top_z)
+            else:
+                res[n + 7] = cfg.table_weight * self.root_n * min(gap, 0.0)  # only forbid going through the table
+        self._x = x.copy()
+        self._state = (res, rot, w, a, e, local, q, log_q, q_xy, xy, log_xy, f_xy, f_z, f, log_f, g, norm, weight,
+                       h)
+        return self._state
+
+    def residuals(self, x: np.ndarray) -> np.ndarray:
+        return self._evaluate(x)[0]
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        (res, rot, w, a, e, local, q, log_q, q_xy, xy, log_xy, f_xy, f_z, f, log_f, g, norm, weight,
+         h) = self._evaluate(x)
+        cfg, n, n_rot = self.cfg, local.shape[1], self.n_rot
+        ia, ie = 3 + n_rot, 6 + n_rot  # first semi-axis, first exponent parameter
+        e1, e2 = float(e[0]), float(e[1])
+        jac_t = np.zeros((8 + n_rot, len(res)))  # transposed: one row per parameter
+        jr = jac_t[:, :n]
+        # Radial rows: r = soft_l1(weight d), d = |L| (1 - F^(-e1/2)), F = xy^(e2/e1) + q_z^(2/e1),
+        # xy = q_x^(2/e2) + q_y^(2/e2), q = |L| / a.
+        slope = h + 1.0
+        slope *= 0.5
+        np.sqrt(slope, out=slope)
+        slope *= weight
+        slope /= h  # dr/dd
+        k = norm * g
+        k *= slope
+        k *= e1 / 2.0
+        k /= f  # dr/dF
+        m = np.empty_like(q)  # dr/dq_j q_j
+        np.multiply(q_xy, k * ((2.0 / e1) * f_xy / xy), out=m[:2])
+        np.multiply(f_z, k * (2.0 / e1), out=m[2])
+        inv_a = np.diag(1.0 / a)
+        jr[ia:ie] = -inv_a @ m  # dq_j/da_j = -q_j / a_j
+        m /= q
+        dr_dl = inv_a @ np.copysign(m, local)  # dq_j/dL_j = sign(L_j) / a_j
+        t = (1.0 - g) * slope
+        t /= np.maximum(norm, 1e-300)
+        dr_dl += local * t  # d|L|/dL = L / |L|
+        grad_world = rot @ dr_dl  # dr/dp = -dr/dc
+        np.negative(grad_world, out=jr[:3])
+        diff = rot @ local  # p - c
+        if self.resting:  # dr/dtheta = dr/dp . (p - c) x z
+            np.multiply(grad_world[0], diff[1], out=jr[3])
+            jr[3] -= grad_world[1] * diff[0]
+        else:  # dr/dtheta_m = dr/dp . (p - c) x (R w_m)
+            jr[3:ia] = (rot @ w).T @ _cross_rows(grad_world, diff)
+        df_de1 = (-(e2 / e1**2)) * f_xy * log_xy - (2.0 / e1**2) * f_z * log_q[2]
+        jr[ie] = slope * norm * g * log_f / 2.0 + k * df_de1
+        jr[ie + 1] = (k * (f_xy / e1)) * (log_xy - (2.0 / e2) * (q_xy * log_q[:2]).sum(axis=0) / xy)
+        # Extent terms: a_j - max_i L_ji and a_j + min_i L_ji, where positive (dL_ji/dtheta_m = (L_i x w_m)_j).
+        scale = cfg.extent_weight * self.root_n
+        for row in np.flatnonzero(res[n:n + 6] > 0.0):
+            j, sign = row % 3, (-1.0 if row < 3 else 1.0)
+            point = local[:, local[j].argmax() if row < 3 else local[j].argmin()]
+            col = jac_t[:, n + row]
+            col[:3] = -sign * scale * rot[:, j]
+            j1, j2 = (j + 1) % 3, (j + 2) % 3  # (L x w)_j = L_j1 w_j2 - L_j2 w_j1
+            col[3:ia] = sign * scale * (point[j1] * w[j2] - point[j2] * w[j1])
+            col[ia + j] = scale
+        jac_t[ia:ie, n + 6] = cfg.size_prior * self.root_n
+        if self.table_z is not None:
+            ds_dv, ds_da, ds_de = _support_grad(rot[2], a, e)
+            v = rot[2]  # dS/dtheta_m = ds_dv . v x w_m = w_m . ds_dv x v (0 for the yaw, w = v)
+            ds_drot = w.T @ np.array([ds_dv[1] * v[2] - ds_dv[2] * v[1], ds_dv[2] * v[0] - ds_dv[0] * v[2],
+                                      ds_dv[0] * v[1] - ds_dv[1] * v[0]])
+            scale = cfg.table_weight * self.root_n
+            rows = [(n + 7, -1.0)]  # gap = c_z - S - table_z
+            if self.resting:
+                rows.append((n + 8, 1.0))  # top = c_z + S - top_z
+            elif res[n + 7] >= 0.0:
+                rows = []  # above the table: min(gap, 0) is flat
+            for row, sign in rows:
+                col = jac_t[:, row]
+                col[2] = scale
+                col[3:ia] = sign * scale * ds_drot
+                col[ia:ie] = sign * scale * ds_da
+                col[ie:] = sign * scale * ds_de
+        return jac_t.T
+
+
+def _fit_from(points_h: np.ndarray, span: float, init: tuple[np.ndarray, np.ndarray, np.ndarray],
+              table_z: float | None, resting: bool, cfg: FitSettings, top_z: float,
+              jac: str = "analytic") -> tuple[_FitProblem, np.ndarray, float]:
+    """One least-squares run from ``init`` on the points in homogeneous coordinates (4, n) whose largest extent is
+    ``span``: the problem, its solution and cost. A resting object only turns about the vertical (it lies on a
+    face); otherwise the rotation is free. ``jac="2-point"`` (or another SciPy ``jac`` string) fits with SciPy's
+    finite-difference Jacobian instead of the analytic one, as a reference."""
     center0, rot0, axes0 = init
-    n_rot = 1 if resting else 3
-    span = float(np.ptp(points, axis=0).max())
+    problem = _FitProblem(points_h, rot0, table_z, resting, top_z, cfg)
+    n_rot = problem.n_rot
     a_lo, a_hi = 1e-3, max(span, 0.01) * 1.5
     x0 = np.concatenate([center0, np.zeros(n_rot), np.clip(axes0, a_lo * 2, a_hi * 0.99), [0.5, 0.5]])
     lo = np.concatenate([center0 - span, -np.full(n_rot, np.pi), np.full(3, a_lo), np.full(2, EPS_BOUNDS[0])])
     hi = np.concatenate([center0 + span, np.full(n_rot, np.pi), np.full(3, a_hi), np.full(2, EPS_BOUNDS[1])])
     x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
-    root_n = np.sqrt(len(points))
-    up = np.array([0.0, 0.0, 1.0])
-    top_z = float(np.quantile(points[:, 2], 0.995))
-
-    def unpack(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        if resting:
-            rot = Rotation.from_euler("z", x[3]).as_matrix() @ rot0
-        else:
-            rot = rot0 @ Rotation.from_rotvec(x[3:6]).as_matrix()
-        return x[:3], rot, x[3 + n_rot:6 + n_rot], x[6 + n_rot:8 + n_rot]
-
-    def residuals(x: np.ndarray) -> np.ndarray:
-        c, R, a, e = unpack(x)
-        local = (points - c) @ R
-        d = _radial_distance(local, a, e)
-        r = _soft_l1(np.where(d > 0.0, cfg.outside_weight * d, d), cfg.robust_scale)
-        # The superquadric reaches exactly a_i along its axis i: it may not reach past the cloud there.
-        hi_ext, lo_ext = local.max(axis=0), -local.min(axis=0)
-        over = np.maximum(0.0, np.concatenate([a - hi_ext, a - lo_ext]) - cfg.extent_tolerance)
-        extra = [cfg.extent_weight * root_n * over, [cfg.size_prior * root_n * a.sum()]]
-        if table_z is not None:
-            gap = c[2] - _support(R.T @ -up, a, e) - table_z
-            if resting:
-                # Resting object: span from the table to the top of the cloud.
-                top = c[2] + _support(R.T @ up, a, e) - top_z
-                extra.append(cfg.table_weight * root_n * np.array([gap, top]))
-            else:
-                extra.append([cfg.table_weight * root_n * min(gap, 0.0)])  # only forbid going through the table
-        return np.concatenate([r, *extra])
-
-    sol = least_squares(residuals, x0, bounds=(lo, hi), x_scale="jac", max_nfev=100, xtol=1e-8, ftol=1e-8)
-    c, R, a, e = unpack(sol.x)
-    rms = float(np.sqrt(np.mean(_radial_distance((points - c) @ R, a, e) ** 2)))
-    return Superquadric(c.copy(), R, a.copy(), e.copy(), rms), float(sol.cost)
+    sol = least_squares(problem.residuals, x0, jac=problem.jacobian if jac == "analytic" else jac,
+                        bounds=(lo, hi), x_scale="jac", max_nfev=100, xtol=1e-8, ftol=1e-8)
+    return problem, sol.x, float(sol.cost)
 
 
 def fit_superquadric(points: np.ndarray, *, table_z: float | None = C.TABLE_TOP_Z,
-                     settings: FitSettings | None = None, rng: np.random.Generator | None = None) -> Superquadric:
+                     settings: FitSettings | None = None, rng: np.random.Generator | None = None,
+                     jac: str = "analytic") -> Superquadric:
     """Least-squares superquadric through a (partial) object cloud (N, 3) in the world frame.
 
     ``table_z`` is the supporting plane's height (None: free-floating cloud). If the cloud reaches within
     ``RESTING_TOLERANCE`` of it, the superquadric spans from the table to the top of the cloud; otherwise it is only
     kept above the table. A resting object is fitted upright (turning about the vertical only) from its footprint
     box; a free cloud from the footprint box and its PCA box. Each box axis is tried as the profile axis and the
-    run with the lowest cost is kept.
+    run with the lowest cost is kept. ``jac`` is the residuals' Jacobian: ``"analytic"``, or a SciPy
+    finite-difference scheme (``"2-point"``) as the slower reference the analytic one is tested against.
     """
     cfg = settings or FitSettings()
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    points = points[np.isfinite(points).all(axis=1)]
+    finite = np.isfinite(points)
+    if not finite.all():
+        points = points[finite.all(axis=1)]
     if len(points) < MIN_POINTS:
         raise EmptyPointCloud(f"need at least {MIN_POINTS} points to fit a superquadric, got {len(points)}")
     pts = _voxel_downsample(points, cfg.voxel) if cfg.voxel > 0 else points
@@ -282,15 +509,20 @@ def fit_superquadric(points: np.ndarray, *, table_z: float | None = C.TABLE_TOP_
         rng = rng or np.random.default_rng(0)
         pts = pts[rng.choice(len(pts), size=cfg.max_points, replace=False)]
     resting = table_z is not None and points[:, 2].min() < table_z + RESTING_TOLERANCE
-    best: tuple[Superquadric, float] | None = None
+    top_z = float(np.quantile(pts[:, 2], 0.995))
+    points_h = np.vstack([pts.T, np.ones(len(pts))])  # shared by all the runs
+    span = float(np.ptp(pts, axis=0).max())
     upright = _upright_box(pts, table_z)
     inits = _axis_variants(upright) if resting else _axis_variants(upright) + _axis_variants(_pca_box(pts))
+    best: tuple[_FitProblem, np.ndarray, float] | None = None
     for init in inits:
-        fit = _fit_from(pts, init, table_z, resting, cfg)
-        if best is None or fit[1] < best[1]:
+        fit = _fit_from(points_h, span, init, table_z, resting, cfg, top_z, jac)
+        if best is None or fit[2] < best[2]:
             best = fit
     assert best is not None
-    return best[0]
+    c, rot, _, a, e = best[0].unpack(best[1])
+    rms = float(np.sqrt(np.mean(_radial_distance((pts - c) @ rot, a, e) ** 2)))
+    return Superquadric(c.copy(), rot, a.copy(), e.copy(), rms)
 
 
 # --- hand poses on the superquadric --------------------------------------------------------------------------------
