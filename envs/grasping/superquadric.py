@@ -622,14 +622,15 @@ class SuperquadricGenerator:
     """Perception-based generator: depth cloud -> superquadric -> best reachable analytic hand pose.
 
     ``noise_std`` [m] and ``max_points`` degrade/downsample the cloud (see ``object_point_cloud``); the sampling uses
-    ``scene.rng``, a stream the env derives from each episode's seed.
+    ``scene.rng``, a stream the env derives from each episode's seed. ``jac`` is the fit's Jacobian (see
+    ``fit_superquadric``).
     """
 
     name = "superquadric"
 
     def __init__(self, *, noise_std: float = 0.0, max_points: int | None = None,
-                 settings: FitSettings | None = None, table_z: float = C.TABLE_TOP_Z) -> None:
-        self.noise_std, self.max_points, self.table_z = noise_std, max_points, table_z
+                 settings: FitSettings | None = None, table_z: float = C.TABLE_TOP_Z, jac: str = "analytic") -> None:
+        self.noise_std, self.max_points, self.table_z, self.jac = noise_std, max_points, table_z, jac
         self.settings = settings or FitSettings()
 
     def propose(self, scene: GraspScene) -> GraspProposal:
@@ -637,7 +638,8 @@ class SuperquadricGenerator:
             try:
                 points = scene_cloud(scene, self.name, noise_std=self.noise_std, max_points=self.max_points,
                                      rng=scene.rng)
-                sq = fit_superquadric(points, table_z=self.table_z, settings=self.settings, rng=scene.rng)
+                sq = fit_superquadric(points, table_z=self.table_z, settings=self.settings, rng=scene.rng,
+                                      jac=self.jac)
             except EmptyPointCloud as exc:
                 raise NoGraspFound(f"{self.name}: {exc}") from exc
             candidates = grasp_candidates(sq, self.table_z)
