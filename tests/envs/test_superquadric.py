@@ -1,8 +1,11 @@
 """Superquadric fitting and the ``superquadric`` grasp generator, on synthetic shapes, real YCB meshes, the env's
-proxies and the rendered env (no mocks); plus the point-cloud ``vgn`` generator in the rendered env."""
+proxies and the rendered env (no mocks), including the fit's analytic Jacobian against SciPy's finite differences;
+plus the point-cloud ``vgn`` generator in the rendered env."""
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +16,15 @@ from envs import constants as C
 from envs.errors import GpaynError
 from envs.grasping import NoGraspFound, available_generators, make_generator
 from envs.grasping.base import GraspScene, is_reachable
-from envs.grasping.superquadric import Superquadric, fit_superquadric, grasp_candidates
+from envs.grasping.superquadric import (
+    FitSettings,
+    Superquadric,
+    SuperquadricGenerator,
+    _FitProblem,
+    fit_superquadric,
+    grasp_candidates,
+    scene_cloud,
+)
 from envs.objects import PROXIES, Part
 from envs.perception.pointcloud import EmptyPointCloud, object_point_cloud
 from envs.rotations import quat_to_matrix
@@ -270,7 +281,141 @@ def test_candidates_prefer_top_down_for_low_and_lateral_for_tall_objects() -> No
         assert np.allclose(c.rotation.T @ c.rotation, np.eye(3), atol=1e-9) and np.linalg.det(c.rotation) > 0
 
 
-# --- (e) empty clouds --------------------------------------------------------------------------------------------
+# --- (e) the analytic Jacobian of the fit, against SciPy's finite differences -----------------------------------
+
+def _central_differences(fun, x: np.ndarray, step: float = 1e-7) -> np.ndarray:  # noqa: ANN001
+    cols = []
+    for i in range(len(x)):
+        dx = np.zeros_like(x)
+        dx[i] = step
+        cols.append((fun(x + dx) - fun(x - dx)) / (2 * step))
+    return np.column_stack(cols)
+
+
+@pytest.mark.parametrize(("resting", "table_offset"), [(True, 0.0), (False, 0.01), (False, -0.03), (False, None)])
+def test_fit_jacobian_matches_finite_differences(resting: bool, table_offset: float | None) -> None:
+    """Every column of the residuals' Jacobian, at poses away from the optimum: resting (yaw) and free (rotation
+    vector), with the table term active (the shape dips through the table), flat (above it) and absent.
+
+    Points outside the surface weigh as much as inside ones here: the weight's step at the surface is a kink that
+    finite differences straddle."""
+    rng = np.random.default_rng(5)
+    truth = Superquadric(np.array([-0.3, 0.05, 0.9]), Rotation.from_euler("xyz", [0.2, -0.4, 0.9]).as_matrix(),
+                         np.array([0.03, 0.05, 0.07]), np.array([0.4, 0.8]))
+    pts = truth.sample_surface(400, rng)
+    table_z = None if table_offset is None else float(pts[:, 2].min()) + table_offset
+    for trial in range(3):
+        rot0 = Rotation.random(random_state=trial).as_matrix()
+        problem = _FitProblem(np.vstack([pts.T, np.ones(len(pts))]), rot0, table_z, resting,
+                              float(pts[:, 2].max()), FitSettings(outside_weight=1.0))
+        n_rot = 1 if resting else 3
+        x = np.concatenate([truth.center + rng.normal(0.0, 0.01, 3), rng.uniform(-1.0, 1.0, n_rot),
+                            rng.uniform(0.02, 0.08, 3), rng.uniform(0.2, 1.8, 2)])
+        jac, num = problem.jacobian(x), _central_differences(problem.residuals, x)
+        scale = np.abs(num).max(axis=0) + 1e-9
+        assert np.all(np.abs(jac - num).max(axis=0) / scale < 1e-5), np.abs(jac - num).max(axis=0) / scale
+
+
+def _recorded_fit_clouds() -> dict[str, tuple[np.ndarray, float | None]]:
+    rng = np.random.default_rng(11)
+    box = Superquadric(np.array([-0.35, 0.05, C.TABLE_TOP_Z + 0.08]), Rotation.from_euler("z", 0.6).as_matrix(),
+                       np.array([0.045, 0.025, 0.08]), np.array([0.2, 0.3]))
+    pts = box.sample_surface(4000, rng)
+    resting = pts[(pts - box.center)[:, :2] @ (CAMERA - box.center)[:2] > 0.0]  # the half facing the camera
+    free = Superquadric(np.array([0.1, -0.2, 1.2]), Rotation.from_euler("xyz", [0.3, -0.5, 1.1]).as_matrix(),
+                        np.array([0.03, 0.05, 0.07]), np.array([0.6, 0.9]))
+    return {"resting": (resting, C.TABLE_TOP_Z), "free": (free.sample_surface(2000, rng), None)}
+
+
+RECORDED_FITS = {
+    "resting": {"center": [-0.3482252280, 0.0486904544, 1.0300019078],
+                "rotation": [[0.8253129610, -0.5646755851, 0.0], [0.5646755851, 0.8253129610, 0.0], [0.0, 0.0, 1.0]],
+                "axes": [0.0445108913, 0.0228214369, 0.0799718681], "eps": [0.2018788769, 0.2250364423]},
+    "free": {"center": [0.1000008976, -0.1999995672, 1.1999986696],
+             "rotation": [[0.9156791705, 0.3980304495, 0.0557083299], [-0.3069889635, 0.7821288469, -0.5422474003],
+                          [-0.2594020683, 0.4794228073, 0.8383700488]],
+             "axes": [0.0499514179, 0.0299753253, 0.0699704042], "eps": [0.5981340327, 0.8970887358]},
+}
+"""Fits of ``_recorded_fit_clouds`` by the fit as it was before the analytic Jacobian (SciPy's finite differences,
+commit 796fadf)."""
+
+FIT_TOLERANCE = 1e-5
+"""[m] for the centre and semi-axes, and for the exponents and rotation matrix entries: the analytic and the
+finite-difference Jacobians lead SciPy to the same optimum (they differ by ~1e-7 on the env's clouds)."""
+
+
+@pytest.mark.parametrize("name", sorted(RECORDED_FITS))
+def test_fit_matches_the_recorded_finite_difference_fit(name: str) -> None:
+    """The fitted shape has not changed: same parameters as the finite-difference fit recorded on fixed clouds."""
+    points, table_z = _recorded_fit_clouds()[name]
+    fit = fit_superquadric(points, table_z=table_z)
+    for key, expected in RECORDED_FITS[name].items():
+        np.testing.assert_allclose(getattr(fit, key), expected, rtol=0.0, atol=FIT_TOLERANCE, err_msg=key)
+
+
+class _ReferenceComparingGenerator(SuperquadricGenerator):
+    """The superquadric generator, which on each scene it is asked about also proposes from a fit on SciPy's
+    finite-difference Jacobian (the reference) from the very same view and random stream, and keeps the clouds."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.reference = SuperquadricGenerator(jac="2-point")
+        self.clouds: list[np.ndarray] = []
+        self.pairs: list[tuple[object, object]] = []
+
+    @staticmethod
+    def _outcome(generator: SuperquadricGenerator, scene: GraspScene) -> object:
+        try:
+            return generator.propose(scene)
+        except NoGraspFound as exc:
+            return exc
+
+    def propose(self, scene: GraspScene):  # noqa: ANN201
+        self.clouds.append(scene_cloud(scene, self.name))
+        reference = self._outcome(self.reference, dataclasses.replace(scene, rng=copy.deepcopy(scene.rng)))
+        outcome = self._outcome(SuperquadricGenerator(), scene)
+        self.pairs.append((reference, outcome))
+        if isinstance(outcome, NoGraspFound):
+            raise outcome
+        return outcome
+
+
+@pytest.mark.render
+@pytest.mark.parametrize(("obj", "seed"), [("004_sugar_box", 3), ("006_mustard_bottle", 1),
+                                           ("010_potted_meat_can", 1), ("021_bleach_cleanser", 0)])
+def test_analytic_jacobian_fit_matches_the_finite_difference_fit_in_the_env(obj: str, seed: int) -> None:
+    """On the env's rendered clouds (every reset attempt, some of which find no reachable grasp), the fit (centre,
+    rotation, semi-axes, exponents) equals the finite-difference reference fit within ``FIT_TOLERANCE``, and so
+    does the grasp proposal made from it."""
+    env = _make_env("superquadric", obj)
+    try:
+        env.generator = generator = _ReferenceComparingGenerator()
+        env.reset(seed=seed)
+    finally:
+        env.close()
+    assert generator.pairs
+    for cloud in generator.clouds:
+        fit, reference_fit = fit_superquadric(cloud), fit_superquadric(cloud, jac="2-point")
+        for key in ("center", "rotation", "axes", "eps", "residual"):
+            np.testing.assert_allclose(getattr(fit, key), getattr(reference_fit, key), rtol=0.0, atol=FIT_TOLERANCE,
+                                       err_msg=key)
+    for reference, outcome in generator.pairs:
+        if isinstance(reference, NoGraspFound):
+            assert isinstance(outcome, NoGraspFound), outcome
+            continue
+        assert not isinstance(outcome, NoGraspFound), outcome
+        ref_sq, new_sq = reference.extras["superquadric"], outcome.extras["superquadric"]
+        for key in ("center", "rotation", "axes", "eps", "residual"):
+            np.testing.assert_allclose(new_sq[key], ref_sq[key], rtol=0.0, atol=FIT_TOLERANCE, err_msg=key)
+        for key in ("grasp_kind", "n_points", "candidates", "candidates_checked"):
+            assert outcome.extras[key] == reference.extras[key], key
+        np.testing.assert_allclose(outcome.position, reference.position, rtol=0.0, atol=FIT_TOLERANCE)
+        np.testing.assert_allclose(outcome.rotation, reference.rotation, rtol=0.0, atol=FIT_TOLERANCE)
+        assert outcome.extras["grasp_width"] == pytest.approx(reference.extras["grasp_width"], abs=FIT_TOLERANCE)
+        assert outcome.score == pytest.approx(reference.score, abs=1e-3)
+
+
+# --- (f) empty clouds --------------------------------------------------------------------------------------------
 
 def test_empty_cloud_raises_clear_errors() -> None:
     depth = np.full((48, 64), 0.5)
