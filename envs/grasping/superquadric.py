@@ -339,12 +339,14 @@ class _FitProblem:
         q = np.abs(to_local @ self.points_h)
         q += 1e-12
         log_q = np.log(q)
-        q_xy = log_q[:2] * (2.0 / e2)
-        np.exp(q_xy, out=q_xy)
+        log_q_xy = log_q[:2] * (2.0 / e2)
+        q_xy = np.exp(log_q_xy)
         xy = q_xy[0] + q_xy[1]
         log_xy = np.log(xy)
-        f_xy = np.exp(log_xy * (e2 / e1))
-        f_z = np.exp(log_q[2] * (2.0 / e1))
+        log_f_xy = log_xy * (e2 / e1)
+        f_xy = np.exp(log_f_xy)
+        log_f_z = log_q[2] * (2.0 / e1)
+        f_z = np.exp(log_f_z)
         f = f_xy + f_z
         log_f = np.log(f)
         g = np.exp(log_f * (-e1 / 2.0))
@@ -385,22 +387,22 @@ class _FitProblem:
             else:
                 res[n + 7] = cfg.table_weight * self.root_n * min(gap, 0.0)  # only forbid going through the table
         self._x = x.copy()
-        self._state = (res, rot, w, a, e, local, q, log_q, q_xy, xy, log_xy, f_xy, f_z, f, log_f, g, norm, weight,
-                       h)
+        self._state = (res, rot, w, a, e, local, q, log_q_xy, q_xy, xy, log_xy, log_f_xy, f_xy, log_f_z, f_z, f,
+                       log_f, g, norm, weight, h)
         return self._state
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
         return self._evaluate(x)[0]
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
-        (res, rot, w, a, e, local, q, log_q, q_xy, xy, log_xy, f_xy, f_z, f, log_f, g, norm, weight,
-         h) = self._evaluate(x)
+        (res, rot, w, a, e, local, q, log_q_xy, q_xy, xy, log_xy, log_f_xy, f_xy, log_f_z, f_z, f, log_f, g, norm,
+         weight, h) = self._evaluate(x)
         cfg, n, n_rot = self.cfg, local.shape[1], self.n_rot
         ia, ie = 3 + n_rot, 6 + n_rot  # first semi-axis, first exponent parameter
-        e1, e2 = float(e[0]), float(e[1])
+        e1 = float(e[0])
         jac_t = np.zeros((8 + n_rot, len(res)))  # transposed: one row per parameter
         jr = jac_t[:, :n]
-        # Radial rows: r = soft_l1(weight d), d = |L| (1 - F^(-e1/2)), F = xy^(e2/e1) + q_z^(2/e1),
+        # Radial rows: r = soft_l1(weight d), d = |L| (1 - F^(-e1/2)), F = f_xy + f_z = xy^(e2/e1) + q_z^(2/e1),
         # xy = q_x^(2/e2) + q_y^(2/e2), q = |L| / a.
         slope = h + 1.0
         slope *= 0.5
@@ -429,9 +431,17 @@ class _FitProblem:
             jr[3] -= grad_world[1] * diff[0]
         else:  # dr/dtheta_m = dr/dp . (p - c) x (R w_m)
             jr[3:ia] = (rot @ w).T @ _cross_rows(grad_world, diff)
-        df_de1 = (-(e2 / e1**2)) * f_xy * log_xy - (2.0 / e1**2) * f_z * log_q[2]
-        jr[ie] = slope * norm * g * log_f / 2.0 + k * df_de1
-        jr[ie + 1] = (k * (f_xy / e1)) * (log_xy - (2.0 / e2) * (q_xy * log_q[:2]).sum(axis=0) / xy)
+        # dd/de1 = |L| F^(-e1/2) (log F - e1 dF/de1 / F) / 2 with e1 dF/de1 = -(f_xy log f_xy + f_z log f_z);
+        # dF/de2 = f_xy (log xy - (q_x^(2/e2) log q_x^(2/e2) + q_y^(2/e2) log q_y^(2/e2)) / xy) / e1.
+        t1 = f * log_f
+        t1 -= f_xy * log_f_xy
+        t1 -= f_z * log_f_z
+        np.multiply(t1, k * (1.0 / e1), out=jr[ie])
+        t2 = q_xy[0] * log_q_xy[0]
+        t2 += q_xy[1] * log_q_xy[1]
+        t2 /= xy
+        np.subtract(log_xy, t2, out=jr[ie + 1])
+        jr[ie + 1] *= k * f_xy * (1.0 / e1)
         # Extent terms: a_j - max_i L_ji and a_j + min_i L_ji, where positive (dL_ji/dtheta_m = (L_i x w_m)_j).
         scale = cfg.extent_weight * self.root_n
         for row in np.flatnonzero(res[n:n + 6] > 0.0):
