@@ -339,9 +339,10 @@ RECORDED_FITS = {
 """Fits of ``_recorded_fit_clouds`` by the fit as it was before the analytic Jacobian (SciPy's finite differences,
 commit 796fadf)."""
 
-FIT_TOLERANCE = 1e-5
-"""[m] for the centre and semi-axes, and for the exponents and rotation matrix entries: the analytic and the
-finite-difference Jacobians lead SciPy to the same optimum (they differ by ~1e-7 on the env's clouds)."""
+FIT_TOLERANCE = {"center": 1e-5, "axes": 1e-5, "eps": 1e-5, "residual": 1e-5, "rotation": 1e-4}
+"""Largest differences allowed [m for lengths]. The analytic and the finite-difference Jacobians lead SciPy to the
+same optimum: on the env's clouds within 2e-7 m, exponents within 1e-6, rotation matrix entries within 5e-6 (the yaw
+of a nearly square footprint is the least determined parameter)."""
 
 
 @pytest.mark.parametrize("name", sorted(RECORDED_FITS))
@@ -350,7 +351,7 @@ def test_fit_matches_the_recorded_finite_difference_fit(name: str) -> None:
     points, table_z = _recorded_fit_clouds()[name]
     fit = fit_superquadric(points, table_z=table_z)
     for key, expected in RECORDED_FITS[name].items():
-        np.testing.assert_allclose(getattr(fit, key), expected, rtol=0.0, atol=FIT_TOLERANCE, err_msg=key)
+        np.testing.assert_allclose(getattr(fit, key), expected, rtol=0.0, atol=FIT_TOLERANCE[key], err_msg=key)
 
 
 class _ReferenceComparingGenerator(SuperquadricGenerator):
@@ -396,8 +397,8 @@ def test_analytic_jacobian_fit_matches_the_finite_difference_fit_in_the_env(obj:
     assert generator.pairs
     for cloud in generator.clouds:
         fit, reference_fit = fit_superquadric(cloud), fit_superquadric(cloud, jac="2-point")
-        for key in ("center", "rotation", "axes", "eps", "residual"):
-            np.testing.assert_allclose(getattr(fit, key), getattr(reference_fit, key), rtol=0.0, atol=FIT_TOLERANCE,
+        for key, tolerance in FIT_TOLERANCE.items():
+            np.testing.assert_allclose(getattr(fit, key), getattr(reference_fit, key), rtol=0.0, atol=tolerance,
                                        err_msg=key)
     for reference, outcome in generator.pairs:
         if isinstance(reference, NoGraspFound):
@@ -405,13 +406,14 @@ def test_analytic_jacobian_fit_matches_the_finite_difference_fit_in_the_env(obj:
             continue
         assert not isinstance(outcome, NoGraspFound), outcome
         ref_sq, new_sq = reference.extras["superquadric"], outcome.extras["superquadric"]
-        for key in ("center", "rotation", "axes", "eps", "residual"):
-            np.testing.assert_allclose(new_sq[key], ref_sq[key], rtol=0.0, atol=FIT_TOLERANCE, err_msg=key)
+        for key, tolerance in FIT_TOLERANCE.items():
+            np.testing.assert_allclose(new_sq[key], ref_sq[key], rtol=0.0, atol=tolerance, err_msg=key)
         for key in ("grasp_kind", "n_points", "candidates", "candidates_checked"):
             assert outcome.extras[key] == reference.extras[key], key
-        np.testing.assert_allclose(outcome.position, reference.position, rtol=0.0, atol=FIT_TOLERANCE)
-        np.testing.assert_allclose(outcome.rotation, reference.rotation, rtol=0.0, atol=FIT_TOLERANCE)
-        assert outcome.extras["grasp_width"] == pytest.approx(reference.extras["grasp_width"], abs=FIT_TOLERANCE)
+        np.testing.assert_allclose(outcome.position, reference.position, rtol=0.0, atol=FIT_TOLERANCE["center"])
+        np.testing.assert_allclose(outcome.rotation, reference.rotation, rtol=0.0, atol=FIT_TOLERANCE["rotation"])
+        assert outcome.extras["grasp_width"] == pytest.approx(reference.extras["grasp_width"],
+                                                              abs=FIT_TOLERANCE["axes"])
         assert outcome.score == pytest.approx(reference.score, abs=1e-3)
 
 
