@@ -28,8 +28,9 @@ class EnvConfig:
     encode_clip: bool = True
     """Vision mode: encode CLIP inside the env. False returns the head image (``image``) instead of ``flare``, so a
     vector of envs can encode all images in one batched forward on the training device (``envs.vector``)."""
-    ik_failure_reward: float = 0.0
-    """Added to the reward of a step that ends by IK failure; the paper's reward has none (0)."""
+    reward: str = "paper"
+    """``paper``: -1 on every non-success end, IK failure included; ``reference``: IK failure ends with the shaped
+    reward and no penalty, as the reference code (``envs.reward.REWARD_VARIANTS``)."""
     max_reset_attempts: int = 20
     """Object poses tried at reset before giving up with an error."""
 
@@ -43,5 +44,9 @@ class EnvConfig:
             raise InvalidChoiceError("observation mode", self.obs_mode, OBS_MODES)
         if self.grasp_generator not in available_generators():
             raise InvalidChoiceError("grasp generator", self.grasp_generator, available_generators())
+        from envs.reward import REWARD_VARIANTS
+
+        if self.reward not in REWARD_VARIANTS:
+            raise InvalidChoiceError("reward variant", self.reward, REWARD_VARIANTS)
         if self.max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be >= 1, got {self.max_episode_steps}")

@@ -54,14 +54,14 @@ class ICubGraspEnv(gym.Env):
     def __init__(self, object: str = "004_sugar_box", grasp_generator: str = "true_pose", obs_mode: str = "state",
                  include_images: bool = False, render_mode: str | None = None, seed: int | None = None,
                  max_episode_steps: int = C.MAX_EPISODE_STEPS, clip_weights: str | None = None,
-                 clip_device: str = "cpu", ik_failure_reward: float = 0.0, encode_clip: bool = True) -> None:
+                 clip_device: str = "cpu", reward: str = "paper", encode_clip: bool = True) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"unknown render_mode {render_mode!r}; valid choices: None, 'rgb_array'")
         self.config = EnvConfig(object=object, grasp_generator=grasp_generator,
                                 obs_mode=obs_mode,  # type: ignore[arg-type]
                                 include_images=include_images, max_episode_steps=max_episode_steps,
                                 clip_weights=clip_weights, clip_device=clip_device,
-                                ik_failure_reward=ik_failure_reward, encode_clip=encode_clip)
+                                reward=reward, encode_clip=encode_clip)
         self.render_mode = render_mode
         self.object = get_object(object)
         self.model = build_scene(self.object)
@@ -201,7 +201,7 @@ class ICubGraspEnv(gym.Env):
                                touched_2_before=self._touched_2, dist=dist, prev_dist=prev_dist, goal=goal)
         out = step_outcome(steps=self.steps, object_z=z, lift_target_z=self._lift_target_z, ik_failed=ik_failed,
                            max_steps=self.config.max_episode_steps, shaped=shaped, n_contacts=n,
-                           ik_failure_reward=self.config.ik_failure_reward)
+                           variant=self.config.reward)
         return out, touch
 
     # --- observation -----------------------------------------------------------------------------------------------

@@ -61,14 +61,19 @@ def is_goal(object_z: float, lift_target_z: float, n_contacts: int) -> bool:
     return object_z > lift_target_z and n_contacts >= MIN_CONTACTS_FOR_SUCCESS
 
 
+REWARD_VARIANTS = ("paper", "reference")
+"""``paper``: every non-success end gets -1, IK failure included (the paper's text). ``reference``: an IK failure
+ends the episode with the step's shaped reward and no penalty (the reference code)."""
+
+
 def step_outcome(*, steps: int, object_z: float, lift_target_z: float, ik_failed: bool, max_steps: int,
-                 shaped: float, n_contacts: int = MIN_CONTACTS_FOR_SUCCESS,
-                 ik_failure_reward: float = 0.0) -> StepOutcome:
+                 shaped: float, n_contacts: int = MIN_CONTACTS_FOR_SUCCESS, variant: str = "paper") -> StepOutcome:
     """Apply the reference's evaluation order: timeout, moved object, then the shaped reward with goal/IK ends.
 
     Timeouts are reported as ``truncated`` (the reference stored them as terminals; we fix that knowingly).
-    IK failure ends the episode without a penalty by default, as in the reference; ``ik_failure_reward`` (e.g. -1)
-    adds one, since a learner can otherwise prefer ending episodes through the IK to the shaped reward's negatives.
+    An IK failure ends the episode with -1 (``variant="paper"``, the default) or, as the reference code does, with
+    the shaped reward and no penalty (``"reference"``): then a learner can prefer ending episodes through the IK to
+    the shaped reward's negatives, which the CPU-budget runs did.
     """
     if steps >= max_steps:
         return StepOutcome(-1.0, False, True, "timeout")
@@ -78,5 +83,5 @@ def step_outcome(*, steps: int, object_z: float, lift_target_z: float, ik_failed
     if is_goal(object_z, lift_target_z, n_contacts):
         return StepOutcome(shaped, True, False, "success")
     if ik_failed:
-        return StepOutcome(shaped + ik_failure_reward, True, False, "ik_failure")
+        return StepOutcome(-1.0 if variant == "paper" else shaped, True, False, "ik_failure")
     return StepOutcome(shaped, False, False, None)

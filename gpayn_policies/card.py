@@ -21,7 +21,7 @@ def write_card(folder: Path, cfg: TrainConfig, history: list[dict], evaluation: 
                     f"({dataset.get('transitions')} transitions, demo success {_fmt(dataset.get('successful_demo_rate'))})"
                     if dataset else "none (plain SAC)")
     front = {"library": "gpayn", "method": cfg.method, "update_schedule": schedule, "object": cfg.object, "grasp_generator": cfg.generator,
-             "observations": cfg.obs, "budget": cfg.budget, "env_steps": env_steps,
+             "observations": cfg.obs, "reward": cfg.reward, "budget": cfg.budget, "env_steps": env_steps,
              "success_rate": ev.get("success_rate"), "eval_episodes": ev.get("episodes"),
              "dataset": dataset.get("repo_id"), "dataset_revision": dataset.get("revision")}
     rows = "\n".join(f"| {h['step']} | {_fmt(h['success_rate'])} | [{_fmt(h['ci_low'])}, {_fmt(h['ci_high'])}] | "
@@ -43,7 +43,7 @@ A G-PAYN-family grasping policy for the simulated iCub right hand (gpayn), train
 | environment steps | {env_steps} |
 | network | 2 x {cfg.sac.hidden_sizes[0]} ReLU (actor and each critic), batch {cfg.sac.batch_size} |
 | update schedule | {schedule} |
-| reward | IK failure adds {cfg.ik_failure_reward:g} |
+| reward | `{cfg.reward}` ({"-1 on every non-success end, IK failure included" if cfg.reward == "paper" else "reference code: IK failure ends without a penalty"}) |
 | seed / device | {cfg.seed} / {cfg.device} |
 
 ## Evaluation

@@ -34,7 +34,8 @@ FLAGS = {  # flag -> (config key, type, help)
     "--num-envs": ("num_envs", int, "training env processes (default 1)"),
     "--budget": ("budget", str, "label on plots and cards: paper, cpu or custom"),
     "--max-episode-steps": ("max_episode_steps", int, "episode cap (paper 2000)"),
-    "--ik-failure-reward": ("ik_failure_reward", float, "reward added when the IK fails"),
+    "--reward": ("reward", str, "reward variant: paper (-1 on every non-success end, IK failure included; default) "
+                 "or reference (the reference code: IK failure ends without a penalty)"),
 }
 SAC_FLAGS = {
     "--hidden": ("hidden_sizes", lambda s: tuple(int(x) for x in s.split(",")), "hidden layer widths, e.g. 256,256"),

@@ -46,8 +46,9 @@ class TrainConfig:
     num_envs: int = 1
     """Parallel training environments (gymnasium vector env; > 1 uses one process per env)."""
     max_episode_steps: int = 2000
-    ik_failure_reward: float = 0.0
-    """Reward added when an episode ends by IK failure (paper: 0, no penalty)."""
+    reward: str = "paper"
+    """Reward variant: "paper" (-1 on every non-success end, IK failure included) or "reference" (the reference
+    code: IK failure ends without a penalty)."""
     eval_envs: int = 2
     """Evaluation episodes run in this many parallel env processes (1: in the training process)."""
     threads: int | None = None

@@ -51,7 +51,7 @@ def env_kwargs(cfg: TrainConfig, render: bool = False) -> dict:
     if not cfg.is_grasp_env:
         return {}
     return {"object": cfg.object, "grasp_generator": cfg.generator, "obs_mode": cfg.obs,
-            "max_episode_steps": cfg.max_episode_steps, "ik_failure_reward": cfg.ik_failure_reward,
+            "max_episode_steps": cfg.max_episode_steps, "reward": cfg.reward,
             "encode_clip": False, "render_mode": "rgb_array" if render else None}
 
 

@@ -55,9 +55,9 @@ def test_terminations_in_reference_order() -> None:
     out = step_outcome(steps=10, object_z=0.5, ik_failed=False, **kw)
     assert out.terminated and out.cause == "fell" and out.reward == -1.0
     out = step_outcome(steps=10, object_z=1.0, ik_failed=True, **kw)
-    assert out.terminated and out.cause == "ik_failure" and out.reward == 0.5  # no penalty, as the reference
-    out = step_outcome(steps=10, object_z=1.0, ik_failed=True, ik_failure_reward=-1.0, **kw)
-    assert out.terminated and out.cause == "ik_failure" and out.reward == -0.5  # optional penalty
+    assert out.terminated and out.cause == "ik_failure" and out.reward == -1.0  # the paper: -1 like any failure
+    out = step_outcome(steps=10, object_z=1.0, ik_failed=True, variant="reference", **kw)
+    assert out.terminated and out.cause == "ik_failure" and out.reward == 0.5  # the reference code: no penalty
     out = step_outcome(steps=2000, object_z=1.0, ik_failed=False, **kw)
     assert out.truncated and not out.terminated and out.cause == "timeout" and out.reward == -1.0
 
