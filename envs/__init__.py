@@ -2,7 +2,8 @@
 
 import os
 
-# Offscreen rendering on headless machines: MuJoCo reads MUJOCO_GL when it is first imported.
+# Offscreen rendering on headless machines: MuJoCo reads MUJOCO_GL when it is first imported. When it was imported
+# before this package, ``envs.perception.camera.ensure_offscreen_gl`` switches its renderer to EGL instead.
 if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
     os.environ["MUJOCO_GL"] = "egl"
     os.environ.setdefault("PYOPENGL_PLATFORM", "egl")

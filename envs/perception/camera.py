@@ -7,6 +7,7 @@ back-projects to the camera-frame point ((c - cx) z / f, -(r - cy) z / f, -z).
 from __future__ import annotations
 
 import math
+import os
 
 import mujoco
 import numpy as np
@@ -21,6 +22,32 @@ def intrinsics(width: int = C.CAMERA_WIDTH, height: int = C.CAMERA_HEIGHT,
     return f, width / 2.0, height / 2.0
 
 
+def _headless() -> bool:
+    return not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def ensure_offscreen_gl() -> None:
+    """Render through EGL on a headless machine even when ``mujoco`` was imported before ``MUJOCO_GL`` was set.
+
+    MuJoCo picks its OpenGL backend once, when ``mujoco`` is first imported: imported before ``envs`` set
+    ``MUJOCO_GL=egl`` (e.g. ``import mujoco`` first in a script), it picked GLFW, which cannot open a window
+    without a display, and ``mujoco.Renderer`` then fails with "an OpenGL platform library has not been loaded".
+    In that case (no display, ``MUJOCO_GL`` unset or ``egl``) the renderer's context class is switched to EGL. An
+    explicit other choice (``MUJOCO_GL=osmesa``/``glfw``/``glx``) is left alone.
+    """
+    from mujoco.rendering.classic import gl_context
+
+    cls = getattr(gl_context, "GLContext", None)
+    if cls is None or getattr(cls, "__module__", "") != "mujoco.glfw" or not _headless():
+        return
+    if os.environ.get("MUJOCO_GL", "").strip().lower() not in ("", "egl"):
+        return
+    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+    from mujoco.egl import GLContext
+
+    gl_context.GLContext = GLContext
+
+
 class HeadCamera:
     """Renders one named camera; the renderer is created on first use so state-only envs never touch OpenGL."""
 
@@ -32,6 +59,7 @@ class HeadCamera:
     @property
     def renderer(self) -> mujoco.Renderer:
         if self._renderer is None:
+            ensure_offscreen_gl()
             self._renderer = mujoco.Renderer(self.model, height=self.height, width=self.width)
         return self._renderer
 
