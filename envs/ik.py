@@ -8,7 +8,8 @@ the previous solution. Failure = position residual >= 3 cm (orientation is not p
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import time
+from dataclasses import asdict, dataclass, replace
 
 import mink
 import mujoco
@@ -31,6 +32,38 @@ class IKResult:
     orientation_error: float
     success: bool
     iterations: int
+
+
+@dataclass
+class IKStats:
+    """Counters of the per-step ``ArmIK.solve`` (and of ``solve_reset``) since the last ``reset``."""
+
+    solves: int = 0
+    """Per-step ``solve`` calls."""
+    fallbacks: int = 0
+    """Solves whose damped-least-squares residual exceeded ``fallback_residual`` and that ran mink's QP."""
+    qp_iterations: int = 0
+    """mink QP iterations (``solve_ik`` calls) run by those fallbacks."""
+    failures: int = 0
+    """Solves that ended with a position residual >= ``IK_FAILURE_RESIDUAL`` (3 cm)."""
+    seconds: float = 0.0
+    """Wall time spent in ``solve`` [s]."""
+    resets: int = 0
+    """``solve_reset`` calls (episode resets and the grasp generators' reachability checks)."""
+    reset_qp_iterations: int = 0
+    """mink QP iterations run by ``solve_reset``."""
+
+    @property
+    def fallback_rate(self) -> float:
+        """Fraction of per-step solves that needed the QP fallback (0 when there were none)."""
+        return self.fallbacks / self.solves if self.solves else 0.0
+
+    def as_dict(self) -> dict[str, float]:
+        return {**asdict(self), "fallback_rate": self.fallback_rate}
+
+    def reset(self) -> None:
+        for name, value in asdict(IKStats()).items():
+            setattr(self, name, value)
 
 
 def _ik_model() -> mujoco.MjModel:
@@ -69,6 +102,14 @@ class ArmIK:
         """DLS position residual [m] above which a step falls back to mink's QP iterations."""
         self._jac = np.zeros((6, self.model.nv))
         self._q_lo, self._q_hi = self.model.jnt_range[:, 0].copy(), self.model.jnt_range[:, 1].copy()
+        self.stats = IKStats()
+        """Counters since construction or the last ``reset_stats``."""
+
+    def reset_stats(self) -> IKStats:
+        """Zero ``stats``; returns a copy of the counts before (e.g. for a periodic log line)."""
+        before = replace(self.stats)
+        self.stats.reset()
+        return before
 
     def set_qpos(self, qpos: np.ndarray) -> None:
         """Warm-start from these 9 joint values (e.g. the measured arm configuration)."""
@@ -110,6 +151,16 @@ class ArmIK:
         return IKResult(cfg.q.copy(), pos_err, float(np.arccos(cos)), pos_err < C.IK_FAILURE_RESIDUAL, it)
 
     def solve(self, pos: np.ndarray, rot: np.ndarray) -> IKResult:
+        """Track a target pose from the previous solution; see ``_solve``. Counted in ``stats``."""
+        t = time.perf_counter()
+        res = self._solve(pos, rot)
+        st = self.stats
+        st.seconds += time.perf_counter() - t
+        st.solves += 1
+        st.failures += not res.success
+        return res
+
+    def _solve(self, pos: np.ndarray, rot: np.ndarray) -> IKResult:
         """Track a target pose from the previous solution (the target moves <= 2 mm / 0.01 rad per step).
 
         Per-step tracking uses a few damped-least-squares iterations with joint-limit clamping on the same model
@@ -146,7 +197,10 @@ class ArmIK:
         if pos_err > self.fallback_residual:
             # Near joint limits the clamped DLS can stall; mink's QP redistributes the motion properly.
             self.posture.set_target(q)
-            return self._iterate(pos, rot, self.reset_iterations // 10, [self.task, self.posture])
+            res = self._iterate(pos, rot, self.reset_iterations // 10, [self.task, self.posture])
+            self.stats.fallbacks += 1
+            self.stats.qp_iterations += res.iterations
+            return res
         return IKResult(q.copy(), pos_err, float(np.sqrt(err[3:] @ err[3:])), pos_err < C.IK_FAILURE_RESIDUAL, it)
 
     def _dls_solve(self, J: np.ndarray, err: np.ndarray) -> np.ndarray:
@@ -173,11 +227,14 @@ class ArmIK:
         start from a reaching posture over the table is tried when the first misses by more than 5 mm; the better
         of the two is kept.
         """
+        self.stats.resets += 1
         self.posture.set_target(np.zeros(self.model.nq))
         best = self._iterate(pos, rot, self.reset_iterations, [self.task, self.posture])
+        self.stats.reset_qp_iterations += best.iterations
         if best.position_error > 0.005:
             self.set_qpos(READY_POSTURE)
             other = self._iterate(pos, rot, self.reset_iterations, [self.task, self.posture])
+            self.stats.reset_qp_iterations += other.iterations
             if other.position_error < best.position_error:
                 return other
             self.set_qpos(best.qpos)  # leave the warm start at the better solution

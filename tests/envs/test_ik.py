@@ -48,3 +48,23 @@ def test_reports_failure_out_of_reach(ik: ArmIK, target: tuple[float, float, flo
     ik.set_qpos(_q0())
     res = ik.solve_reset(np.array(target), PALM_DOWN)
     assert not res.success and res.position_error >= C.IK_FAILURE_RESIDUAL
+
+
+def test_stats_count_solves_fallbacks_and_failures() -> None:
+    ik = ArmIK()
+    ik.set_qpos(_q0())
+    start = np.array([-0.35, 0.0, 1.05])
+    assert ik.solve_reset(start, PALM_DOWN).success
+    assert ik.stats.resets == 1 and ik.stats.reset_qp_iterations > 0 and ik.stats.solves == 0
+    for k in range(1, 11):
+        ik.solve(start + np.array([0.0, 0.0, 0.002 * k]), PALM_DOWN)
+    assert ik.stats.solves == 10 and ik.stats.fallbacks == 0 and ik.stats.failures == 0
+    assert ik.stats.seconds > 0.0
+    far = ik.solve(np.array([-1.0, 0.0, 1.0]), PALM_DOWN)  # 60+ cm away in one step: no way to reach it
+    assert not far.success
+    st = ik.stats
+    assert st.solves == 11 and st.fallbacks == 1 and st.qp_iterations >= 1 and st.failures == 1
+    assert st.fallback_rate == 1 / 11 and st.as_dict()["fallback_rate"] == 1 / 11
+    before = ik.reset_stats()
+    assert before.solves == 11 and before.failures == 1
+    assert ik.stats.solves == 0 and ik.stats.fallbacks == 0 and ik.stats.seconds == 0.0 and ik.stats.resets == 0
