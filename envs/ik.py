@@ -4,6 +4,11 @@ Built on ``mink`` (differential IK on a MuJoCo model, joint limits as QP constra
 its own 9-dof kinematic model of the same robot (torso_roll removed, as the reference's iKin chain blocks it; torso
 pitch capped at 0.5 rad), so the simulation's fingers and object never enter the QP. Each solve is warm-started from
 the previous solution. Failure = position residual >= 3 cm (orientation is not part of the test, as in iKin).
+
+Per-step tracking (``solve``) is a few damped-least-squares iterations; only when they leave more than 2 mm (a target
+beyond reach or against the joint limits) mink's QP takes over. That QP runs only while it gains >= 0.1 mm per
+iteration and keeps its best iterate, except before declaring a failure, where it gets the full schedule (30
+iterations, stopped after 20 without gain). ``ArmIK.stats`` counts solves, fallbacks, QP iterations and failures.
 """
 
 from __future__ import annotations
@@ -44,6 +49,8 @@ class IKStats:
     """Solves whose damped-least-squares residual exceeded ``fallback_residual`` and that ran mink's QP."""
     qp_iterations: int = 0
     """mink QP iterations (``solve_ik`` calls) run by those fallbacks."""
+    rescues: int = 0
+    """Fallbacks whose short QP still missed by >= 3 cm and that got the full QP schedule before failing."""
     failures: int = 0
     """Solves that ended with a position residual >= ``IK_FAILURE_RESIDUAL`` (3 cm)."""
     seconds: float = 0.0
@@ -100,6 +107,11 @@ class ArmIK:
         self._dls_eye = 1e-6 * np.eye(6)
         self.fallback_residual = 0.002
         """DLS position residual [m] above which a step falls back to mink's QP iterations."""
+        self.fallback_stall = 1
+        """The fallback QP stops at the first iteration that gains < 0.1 mm (the full schedule waits 20)."""
+        self.fallback_dls_step = 0.05
+        """On a step that falls back, a DLS that moved a joint by more than this [rad] is redone with each
+        iteration's joint step capped at it, so the QP does not start from a configuration thrown far away."""
         self._jac = np.zeros((6, self.model.nv))
         self._q_lo, self._q_hi = self.model.jnt_range[:, 0].copy(), self.model.jnt_range[:, 1].copy()
         self.stats = IKStats()
@@ -126,24 +138,35 @@ class ArmIK:
         mujoco.mj_kinematics(self.model, data)
         return data.site_xpos[self._site].copy(), data.site_xmat[self._site].reshape(3, 3).copy()
 
-    def _iterate(self, pos: np.ndarray, rot: np.ndarray, iterations: int, tasks: list) -> IKResult:
+    def _iterate(self, pos: np.ndarray, rot: np.ndarray, iterations: int, tasks: list, stall: int = 20,
+                 keep_best: bool = False) -> IKResult:
+        """mink QP iterations towards the target; stop when converged or after ``stall`` iterations that gained
+        < 0.1 mm. ``keep_best``: end at the iterate with the smallest position residual instead of the last one."""
         target = mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rot), np.asarray(pos, dtype=np.float64))
         self.task.set_target(target)
         cfg = self.configuration
+        site = cfg.data.site_xpos[self._site]
         it = 0
         best, best_it = np.inf, 0
+        best_q, best_err = None, float(np.linalg.norm(site - pos))
         for it in range(1, iterations + 1):  # noqa: B007 - reported
             vel = mink.solve_ik(cfg, tasks, 1.0, solver="daqp", damping=1e-4, limits=self.limits)
             cfg.integrate_inplace(vel, 1.0)
+            if keep_best:
+                e = float(np.linalg.norm(site - pos))
+                if e < best_err:
+                    best_q, best_err = cfg.q, e
             err = self.task.compute_error(cfg)
             pos_norm, rot_norm = np.linalg.norm(err[:3]), np.linalg.norm(err[3:])
             if pos_norm < self.tol_pos and rot_norm < self.tol_rot:
                 break
-            # Stalled (at joint limits or an unreachable target): stop once 20 iterations gained < 0.1 mm.
+            # Stalled (at joint limits or an unreachable target): stop once `stall` iterations gained < 0.1 mm.
             if pos_norm < best - 1e-4:
                 best, best_it = pos_norm, it
-            elif it - best_it >= 20:
+            elif it - best_it >= stall:
                 break
+        if best_q is not None and best_err < np.linalg.norm(site - pos):
+            cfg.update(best_q)
         site_pos = cfg.data.site_xpos[self._site]
         site_rot = cfg.data.site_xmat[self._site].reshape(3, 3)
         pos_err = float(np.linalg.norm(site_pos - pos))
@@ -166,10 +189,54 @@ class ArmIK:
         Per-step tracking uses a few damped-least-squares iterations with joint-limit clamping on the same model
         instead of mink's QP: for steps this small the limits act as box clamps, and the QP set-up would cost more
         than the 5 physics steps it serves (see ``benchmarks/env_step.py``). Large moves use ``solve_reset``.
+
+        When the DLS leaves more than ``fallback_residual`` (a target beyond reach, or the limits), mink's QP
+        continues from its result (redone with joint steps capped at ``fallback_dls_step`` if it threw a joint).
+        The QP trades orientation for position differently (its SE3 error), which is what keeps a pushing policy
+        from failing early; its gain comes almost entirely from the first iterations, so it stops at the first one
+        that gains < 0.1 mm and keeps its best iterate (an unreachable target lasts for many steps, and running the
+        20-iteration stall window on each cost ~5x more QP iterations). Only a step that would fail (>= 3 cm) gets
+        the full schedule, as before. The better of DLS and QP is returned.
+        A step the DLS reaches within ``fallback_residual`` is computed exactly as before.
         """
         cfg = self.configuration
-        model, data = self.model, cfg.data
-        q = cfg.q.copy()
+        q_prev = cfg.q
+        q, err, it = self._dls(pos, rot, q_prev.copy(), np.inf)
+        if err[:3] @ err[:3] > self.fallback_residual**2 and np.abs(q - q_prev).max() > self.fallback_dls_step:
+            # Near a singularity the lightly damped DLS can throw joints by radians without getting there; on a
+            # step that falls back anyway the QP starts from a bounded DLS instead.
+            cfg.update(q_prev)
+            q, err, it2 = self._dls(pos, rot, q_prev.copy(), self.fallback_dls_step)
+            it += it2
+        pos_err = float(np.sqrt(err[:3] @ err[:3]))
+        dls = IKResult(q.copy(), pos_err, float(np.sqrt(err[3:] @ err[3:])), pos_err < C.IK_FAILURE_RESIDUAL, it)
+        if pos_err <= self.fallback_residual:
+            return dls
+        st = self.stats
+        st.fallbacks += 1
+        self.posture.set_target(q)
+        tasks = [self.task, self.posture]
+        full = self.reset_iterations // 10
+        res = self._iterate(pos, rot, full, tasks, stall=self.fallback_stall, keep_best=True)
+        n_qp = res.iterations
+        if min(res.position_error, pos_err) >= C.IK_FAILURE_RESIDUAL:
+            st.rescues += 1
+            if pos_err < res.position_error:
+                self.configuration.update(dls.qpos)
+            res = self._iterate(pos, rot, full, tasks, keep_best=True)
+            n_qp += res.iterations
+        st.qp_iterations += n_qp
+        if pos_err < res.position_error:
+            self.configuration.update(dls.qpos)  # leave the warm start at the returned solution
+            return dls
+        res.iterations = n_qp
+        return res
+
+    def _dls(self, pos: np.ndarray, rot: np.ndarray, q: np.ndarray,
+             max_step: float) -> tuple[np.ndarray, np.ndarray, int]:
+        """Up to ``step_iterations`` DLS iterations from ``q`` (the configuration's current state), each joint step
+        scaled to at most ``max_step`` [rad]; returns (q, pose error, iterations) and leaves the configuration at q."""
+        model, data = self.model, self.configuration.data
         w = self._rot_weight
         tol_pos2, tol_rot2 = self.tol_pos**2, self.tol_rot**2
         err = self._pose_error(pos, rot, data)
@@ -187,21 +254,16 @@ class ArmIK:
             if blocked.any():
                 J[:, blocked] = 0.0
                 dq = J.T @ self._dls_solve(J, err)
+            big = np.abs(dq).max()
+            if big > max_step:
+                dq *= max_step / big
             q += dq
             np.clip(q, self._q_lo, self._q_hi, out=q)
             data.qpos[:] = q
             mujoco.mj_kinematics(model, data)
             mujoco.mj_comPos(model, data)
             err = self._pose_error(pos, rot, data)
-        pos_err = float(np.sqrt(err[:3] @ err[:3]))
-        if pos_err > self.fallback_residual:
-            # Near joint limits the clamped DLS can stall; mink's QP redistributes the motion properly.
-            self.posture.set_target(q)
-            res = self._iterate(pos, rot, self.reset_iterations // 10, [self.task, self.posture])
-            self.stats.fallbacks += 1
-            self.stats.qp_iterations += res.iterations
-            return res
-        return IKResult(q.copy(), pos_err, float(np.sqrt(err[3:] @ err[3:])), pos_err < C.IK_FAILURE_RESIDUAL, it)
+        return q, err, it
 
     def _dls_solve(self, J: np.ndarray, err: np.ndarray) -> np.ndarray:
         """(J J^T + lambda I)^-1 err by MuJoCo's Cholesky routines (a 6x6 system; numpy's solve costs ~10x more)."""

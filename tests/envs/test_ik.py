@@ -64,7 +64,35 @@ def test_stats_count_solves_fallbacks_and_failures() -> None:
     assert not far.success
     st = ik.stats
     assert st.solves == 11 and st.fallbacks == 1 and st.qp_iterations >= 1 and st.failures == 1
+    assert st.rescues == 1  # a failing step gets the full QP schedule before it is reported
     assert st.fallback_rate == 1 / 11 and st.as_dict()["fallback_rate"] == 1 / 11
     before = ik.reset_stats()
     assert before.solves == 11 and before.failures == 1
     assert ik.stats.solves == 0 and ik.stats.fallbacks == 0 and ik.stats.seconds == 0.0 and ik.stats.resets == 0
+
+
+def test_pushing_beyond_reach_respects_limits_and_fails_only_at_3cm() -> None:
+    """A target pushed 2 mm per step away from the shoulder, as a policy against the reach limit: the QP fallback
+    takes over, stays cheap (it stops at its first iteration without gain), the joint limits hold, and the step is a
+    failure exactly when the residual reaches 3 cm."""
+    ik = ArmIK()
+    ik.set_qpos(_q0())
+    start = np.array([-0.35, 0.05, 1.05])
+    assert ik.solve_reset(start, PALM_DOWN).success
+    ik.reset_stats()
+    lo, hi = ik._q_lo - 1e-9, ik._q_hi + 1e-9
+    direction = np.array([-1.0, 1.0, 0.3]) / np.linalg.norm([-1.0, 1.0, 0.3])
+    for k in range(1, 400):
+        res = ik.solve(start + 0.002 * k * direction, PALM_DOWN)
+        assert np.all(res.qpos >= lo) and np.all(res.qpos <= hi)
+        assert res.success == (res.position_error < C.IK_FAILURE_RESIDUAL)
+        pos, _ = ik.forward(res.qpos)
+        assert abs(np.linalg.norm(pos - (start + 0.002 * k * direction)) - res.position_error) < 1e-9
+        np.testing.assert_allclose(ik.qpos, res.qpos)  # the warm start is the returned solution
+        if not res.success:
+            break
+    else:
+        pytest.fail("a target 80 cm away was reported reachable")
+    st = ik.stats
+    assert st.fallbacks >= 5 and st.failures == 1
+    assert (st.qp_iterations - 30 * st.rescues) / st.fallbacks <= 6
