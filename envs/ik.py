@@ -37,6 +37,8 @@ class IKResult:
     orientation_error: float
     success: bool
     iterations: int
+    fallback: bool = False
+    """``solve`` only: the step needed mink's QP (its result may still be the DLS one, if that was better)."""
 
 
 @dataclass
@@ -228,8 +230,10 @@ class ArmIK:
         st.qp_iterations += n_qp
         if pos_err < res.position_error:
             self.configuration.update(dls.qpos)  # leave the warm start at the returned solution
-            return dls
-        res.iterations = n_qp
+            res = dls
+        else:
+            res.iterations = n_qp
+        res.fallback = True
         return res
 
     def _dls(self, pos: np.ndarray, rot: np.ndarray, q: np.ndarray,

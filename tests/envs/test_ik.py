@@ -57,11 +57,11 @@ def test_stats_count_solves_fallbacks_and_failures() -> None:
     assert ik.solve_reset(start, PALM_DOWN).success
     assert ik.stats.resets == 1 and ik.stats.reset_qp_iterations > 0 and ik.stats.solves == 0
     for k in range(1, 11):
-        ik.solve(start + np.array([0.0, 0.0, 0.002 * k]), PALM_DOWN)
+        assert not ik.solve(start + np.array([0.0, 0.0, 0.002 * k]), PALM_DOWN).fallback
     assert ik.stats.solves == 10 and ik.stats.fallbacks == 0 and ik.stats.failures == 0
     assert ik.stats.seconds > 0.0
     far = ik.solve(np.array([-1.0, 0.0, 1.0]), PALM_DOWN)  # 60+ cm away in one step: no way to reach it
-    assert not far.success
+    assert not far.success and far.fallback
     st = ik.stats
     assert st.solves == 11 and st.fallbacks == 1 and st.qp_iterations >= 1 and st.failures == 1
     assert st.rescues == 1  # a failing step gets the full QP schedule before it is reported
