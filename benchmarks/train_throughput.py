@@ -91,7 +91,7 @@ def replay(actions: list[np.ndarray], args: argparse.Namespace, seed: int = 0) -
     out = {"wall_s": wall, "steps": step, "resets": resets, "reset_s": t_reset, "grasp_generator_s": t_grasp,
            "step_s": t_step}
     if stats is not None:
-        out["ik"] = dict(stats)
+        out["ik"] = stats.as_dict()
     env.close()
     return out
 
@@ -137,7 +137,9 @@ def main() -> None:
           f"({1e3 * rep['step_s'] / rep['steps']:.2f} ms each)")
     if "ik" in rep:
         ik = rep["ik"]
-        print("  IK: " + ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in ik.items()))
+        print(f"  IK: {ik['solves']} per-step solves, {1e3 * ik['seconds'] / max(ik['solves'], 1):.2f} ms each, QP "
+              f"fallback rate {100 * ik['fallback_rate']:.1f} % ({ik['qp_iterations']} QP iterations), "
+              f"{ik['failures']} failures; {ik['resets']} reset solves")
     if base is not None:
         brow, bwall = base
         print(f"baseline {args.baseline}: {brow['steps_per_s']:.0f} env steps/s (incl. evaluation), process wall "

@@ -161,11 +161,13 @@ class ICubGraspEnv(gym.Env):
     def _apply(self, delta: np.ndarray) -> bool:
         """Apply a physical delta (15,), simulate one env step; returns True if the IK failed."""
         ik_failed = False
+        self._ik_fallback = False
         if np.any(delta[:6] != 0.0):
             self._target_pos += delta[:3]
             self._target_ypr += delta[3:6]
             res = self.ik.solve(self._target_pos, ypr_to_matrix(self._target_ypr))
             ik_failed = not res.success
+            self._ik_fallback = res.fallback
             if not ik_failed:
                 self.data.ctrl[self._ik_act] = res.qpos
         target = self.data.actuator_length[self._hand_act] + delta[6:]
@@ -311,7 +313,7 @@ class ICubGraspEnv(gym.Env):
         self.steps += 1
         out, touch = self._outcome(ik_failed)
         info = {"cause": out.cause, "is_success": out.is_success, "n_contacts": self._n_contacts,
-                "object_z": float(self.data.qpos[self._obj_qadr + 2])}
+                "object_z": float(self.data.qpos[self._obj_qadr + 2]), "ik_fallback": self._ik_fallback}
         return self._observation(touch), out.reward, out.terminated, out.truncated, info
 
     def _render_depth(self) -> tuple[np.ndarray, np.ndarray]:

@@ -183,7 +183,7 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
     raw, _ = envs.reset(seed=_episode_seeds(cfg, run.step))
     obs = train_obs.reset(raw)
     bar = tqdm(total=cfg.steps, initial=run.step, unit="step", desc=cfg.method, dynamic_ncols=True)
-    episodes = successes = 0
+    episodes = successes = ik_fallbacks = 0
     t0, steps0 = time.perf_counter(), run.step
     timing = Counter()  # seconds per phase
     next_eval = (run.step // cfg.eval_every + 1) * cfg.eval_every
@@ -213,6 +213,8 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
             tac = time.perf_counter()
             timing["env_wait"] += tac - tic
             done = terms | truncs
+            if "ik_fallback" in infos:
+                ik_fallbacks += int(np.sum(infos["ik_fallback"]))
             next_obs, final = train_obs.step(raw, done, infos.get("final_obs") if done.any() else None)
             real_next = next_obs.copy()
             keep = np.ones(cfg.num_envs, dtype=bool)
@@ -241,6 +243,7 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
                        "mean_steps_to_success": ev.mean_steps_to_success, "eval_return": ev.mean_return,
                        "train_episodes": episodes, "train_success": successes / max(episodes, 1),
                        "eval_causes": _causes(ev.outcomes), "steps_per_s": sps,
+                       "ik_fallback_rate": ik_fallbacks / max(run.step - steps0, 1),
                        "wall_s": time.perf_counter() - t0, "alpha": run.agent.alpha,
                        **{f"time_{k}_s": v for k, v in timing.items()},
                        **{k: float(v) for k, v in dict(metrics).items()}}
