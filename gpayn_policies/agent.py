@@ -104,15 +104,21 @@ class SACAgent:
     def alpha(self) -> float:
         return float(self.log_alpha.detach().exp())
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def act(self, obs: Tensor, deterministic: bool = False) -> Tensor:
-        """Action(s) in [-1, 1]^A for obs (D,) or (B, D): tanh(mu) if ``deterministic`` else a policy sample."""
+        """Action(s) in [-1, 1]^A for obs (D,) or (B, D): tanh(mu) if ``deterministic`` else a policy sample.
+
+        The sample skips the log-prob (acting needs none), which halves the cost of a batch-1 call; it draws the same
+        noise from ``self.generator`` as ``actor.sample`` would.
+        """
         obs = torch.as_tensor(obs, dtype=torch.float32, device=self.device)
         batched = obs.unsqueeze(0) if obs.ndim == 1 else obs
+        mu, log_std = self.actor(batched)
         if deterministic:
-            action = self.actor.deterministic(batched)
+            action = torch.tanh(mu)
         else:
-            action = self.actor.sample(batched, self.generator).action
+            eps = torch.randn(mu.shape, generator=self.generator, device=mu.device, dtype=mu.dtype)
+            action = torch.tanh(mu + log_std.exp() * eps)
         return action[0] if obs.ndim == 1 else action
 
     # --- learning -------------------------------------------------------------------------------------------------

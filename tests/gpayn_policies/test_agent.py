@@ -168,3 +168,10 @@ def test_saturated_demo_actions_have_a_bounded_log_prob(tiny_cfg: SACConfig) -> 
     near_one = agent.actor.log_prob(obs, torch.full((4, ACTION_DIM), 0.999))
     torch.testing.assert_close(at_one, near_one)  # clipped to 1 - 1e-3 before atanh
     assert torch.isfinite(at_one).all() and (at_one > -60 * ACTION_DIM).all()
+
+
+def test_act_samples_like_the_actor_with_the_same_noise(tiny_cfg: SACConfig) -> None:
+    a, b = _agent(tiny_cfg), _agent(tiny_cfg)
+    obs = torch.randn(6, OBS_DIM)
+    torch.testing.assert_close(a.act(obs), b.actor.sample(obs, b.generator).action)
+    torch.testing.assert_close(a.act(obs, deterministic=True), b.actor.deterministic(obs))
