@@ -2,10 +2,13 @@
 
 1. collect the demo dataset (or reuse it: same config and at least the budget's episodes; a hub revision can be
    given with ``--dataset-revision``), and take the demo pipeline's success rate from it;
-2. train every method with the same seed (``--parallel`` runs at a time, one process each);
-3. write ``<out>/``: ``metrics/<method>.csv``, ``comparison.png`` (success vs env steps, demo pipeline as a line),
-   ``results.md`` / ``results.html`` (final and best success, steps to reach the demo pipeline's success, mean
-   length of successful grasps) and ``cards/<method>.md``; every artefact names the budget.
+2. train every method with every seed (``--seeds 0,1,2``; ``--parallel`` runs at a time, one process each; a run
+   with a checkpoint is resumed, a finished one skipped);
+3. write ``<out>/``: ``metrics/<method>__seed<k>.csv``, ``comparison.png`` (mean success across seeds with a 95 %
+   band, demo pipeline as a line), ``results.json`` (``gpayn_policies.results``), ``results.md`` /
+   ``results.html`` (final success and the mean of the last 3 evaluations with 95 % intervals across seeds, steps
+   to reach the demo pipeline's success, mean length of successful grasps) and ``cards/``; every artefact names the
+   budget.
 
 Budgets and settings come from ``configs/experiments/<object>__<generator>.yaml`` (``cpu`` or ``paper``).
 """
@@ -72,46 +75,35 @@ def train_config(budget: dict, method: str, obj: str, generator: str, seed: int,
     return cfg
 
 
-def steps_to_reach(history: list[dict], target: float) -> int | None:
-    for h in history:
-        if h["success_rate"] >= target:
-            return int(h["step"])
-    return None
-
-
 def _read_history(run: Path) -> list[dict]:
     path = run / "metrics.jsonl"
     return [json.loads(x) for x in path.read_text().splitlines()] if path.is_file() else []
 
 
-def results_table(curves: dict[str, list[dict]], demo_rate: float, demo_len: float, budget: str) -> str:
-    lines = [f"Budget: **{budget}**" + (" (reduced CPU settings, not the paper's)" if budget == "cpu" else ""), "",
-             "| method | final success | best success | steps to reach demo success "
-             f"({demo_rate:.2f}) | mean length of successful eval grasps | env steps |",
-             "|---|---|---|---|---|---|"]
-    for m, h in curves.items():
-        if not h:
-            lines.append(f"| {m} | (no evaluation) | | | | |")
-            continue
-        reach = steps_to_reach(h, demo_rate)
-        lens = [x["mean_steps_to_success"] for x in h if x["mean_steps_to_success"] == x["mean_steps_to_success"]]
-        lines.append(f"| {m} | {h[-1]['success_rate']:.2f} | {max(x['success_rate'] for x in h):.2f} | "
-                     f"{reach if reach is not None else 'not reached'} | "
-                     f"{(f'{lens[-1]:.0f}' if lens else '-')} | {h[-1]['step']} |")
-    lines.append(f"| demo pipeline | {demo_rate:.2f} | | | {demo_len:.0f} | |")
-    return "\n".join(lines)
+def _seeds(text: str) -> list[int]:
+    try:
+        seeds = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise GpaynError(f"--seeds must be comma-separated integers, got {text!r}") from None
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise GpaynError(f"--seeds needs distinct integers, got {text!r}")
+    return seeds
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m gpayn_policies.experiment", description=__doc__.splitlines()[0])
-    ap.add_argument("--object", default="004_sugar_box")
-    ap.add_argument("--generator", default="superquadric")
-    ap.add_argument("--methods", default="gpayn,sac,oerld,awac")
-    ap.add_argument("--budget", default="cpu")
-    ap.add_argument("--seed", type=int, default=None)
-    ap.add_argument("--out", type=Path, default=None)
-    ap.add_argument("--parallel", type=int, default=None, help="methods trained at the same time")
-    ap.add_argument("--steps", type=int, default=None, help="override the budget's env steps per method")
+    ap.add_argument("--object", default="004_sugar_box", help="YCB object (a configs/experiments/ pair)")
+    ap.add_argument("--generator", default="superquadric", help="grasp generator: superquadric or vgn")
+    ap.add_argument("--methods", default="gpayn,sac,oerld,awac", help="comma-separated registered methods")
+    ap.add_argument("--budget", default="cpu", help="cpu (reduced, 2 CPU cores) or paper (one GPU)")
+    ap.add_argument("--seeds", default=None, help="comma-separated training seeds, e.g. 0,1,2 (default: the config's)")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="output folder (default outputs/experiments/<pair>__<budget>)")
+    ap.add_argument("--parallel", type=int, default=None, help="training runs at the same time (default: the budget's)")
+    ap.add_argument("--steps", type=int, default=None, help="override the budget's env steps per run")
+    ap.add_argument("--eval-every", type=int, default=None, help="override the budget's evaluation interval")
+    ap.add_argument("--eval-episodes", type=int, default=None, help="override the budget's episodes per evaluation")
+    ap.add_argument("--demo-episodes", type=int, default=None, help="override the budget's demo dataset size")
     a = ap.parse_args(argv)
     try:
         exp = load_experiment(a.object, a.generator, a.budget)
@@ -121,17 +113,23 @@ def main(argv: list[str] | None = None) -> int:
         bad = sorted(set(methods) - set(available()))
         if bad:
             raise GpaynError(f"unknown methods {bad}; valid choices: {', '.join(available())}")
+        seeds = _seeds(a.seeds) if a.seeds is not None else [int(exp.get("seed", 0))]
+        for flag in ("steps", "eval_every", "eval_episodes", "demo_episodes", "parallel"):
+            if getattr(a, flag) is not None and getattr(a, flag) < 1:
+                raise GpaynError(f"--{flag.replace('_', '-')} must be >= 1, got {getattr(a, flag)}")
     except GpaynError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     b = exp["budgets"][a.budget]
-    seed = exp.get("seed", 0) if a.seed is None else a.seed
+    overrides = {k: getattr(a, k) for k in ("steps", "eval_every", "eval_episodes") if getattr(a, k) is not None}
+    b = {**b, "train": {**b["train"], **overrides}}
+    demo_episodes = a.demo_episodes or b["demo_episodes"]
     out = a.out or Path("outputs/experiments") / f"{a.object}__{a.generator}__{a.budget}"
     (out / "metrics").mkdir(parents=True, exist_ok=True)
     (out / "cards").mkdir(exist_ok=True)
     t0 = time.time()
     data_root = Path("datasets/local") / f"{a.object}__{a.generator}"
-    ensure_dataset(a.object, a.generator, b["demo_episodes"], b.get("workers", 1), seed, data_root,
+    ensure_dataset(a.object, a.generator, demo_episodes, b.get("workers", 1), int(exp.get("seed", 0)), data_root,
                    clip=b["train"].get("obs") == "vision")
     from gpayn_data.metadata import episodes
 
@@ -139,12 +137,11 @@ def main(argv: list[str] | None = None) -> int:
     demo_rate = float(eps["success"].mean())
     demo_len = float(eps.loc[eps["success"].astype(bool), "length"].mean()) if eps["success"].any() else float("nan")
     collect_s = time.time() - t0
-    if a.steps:
-        b = {**b, "train": {**b["train"], "steps": a.steps}}
-    runs: dict[str, Path] = {}
+    jobs = [(m, s) for s in seeds for m in methods]
 
-    def run_method(method: str) -> int:
-        run = out / "runs" / method
+    def run_one(job: tuple[str, int]) -> int:
+        method, seed = job
+        run = out / "runs" / method / f"seed{seed}"
         cfg = train_config(b, method, a.object, a.generator, seed, a.budget, run, data_root)
         run.mkdir(parents=True, exist_ok=True)
         cfg_path = run / "experiment_train.yaml"
@@ -152,32 +149,39 @@ def main(argv: list[str] | None = None) -> int:
         cmd = [sys.executable, "-m", "gpayn_policies.train", "--config", str(cfg_path)]
         if (run / "checkpoints" / "last").exists():
             cmd.append("--resume")
-        runs[method] = run
-        with (run / "train.log").open("w") as log:
-            return subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT).returncode
+        with (run / "train.log").open("a") as log:
+            code = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT).returncode
+        print(f"  {method} seed {seed}: exit {code} ({(time.time() - t0) / 60:.1f} min)", flush=True)
+        return code
 
+    print(f"{len(jobs)} runs ({', '.join(methods)} x seeds {seeds}), {a.parallel or b.get('parallel_methods', 1)} "
+          "at a time", flush=True)
     with ThreadPoolExecutor(max_workers=a.parallel or b.get("parallel_methods", 1)) as pool:
-        codes = dict(zip(methods, pool.map(run_method, methods), strict=True))
-    curves = {m: _read_history(runs[m]) for m in methods}
-    for m in methods:
-        if curves[m]:
-            with (out / "metrics" / f"{m}.csv").open("w", newline="") as f:
-                w = csv.DictWriter(f, fieldnames=list(curves[m][0]))
+        codes = dict(zip(jobs, pool.map(run_one, jobs), strict=True))
+    histories = {m: {s: _read_history(out / "runs" / m / f"seed{s}") for s in seeds} for m in methods}
+    for (m, s), h in ((k, histories[k[0]][k[1]]) for k in jobs):
+        if h:
+            with (out / "metrics" / f"{m}__seed{s}.csv").open("w", newline="") as f:
+                w = csv.DictWriter(f, fieldnames=list(h[0]))
                 w.writeheader()
-                w.writerows(curves[m])
-        card = runs[m] / "checkpoints" / "last" / "README.md"
+                w.writerows({k: r.get(k) for k in h[0]} for r in h)
+        card = out / "runs" / m / f"seed{s}" / "checkpoints" / "last" / "README.md"
         if card.is_file():
-            (out / "cards" / f"{m}.md").write_text(card.read_text())
+            (out / "cards" / f"{m}__seed{s}.md").write_text(card.read_text())
     from gpayn_policies.plots import comparison
+    from gpayn_policies.results import build_results, results_table
 
+    results = build_results(histories, demo_rate, demo_len, a.budget)
+    (out / "results.json").write_text(json.dumps(results, indent=1))
     label = "CPU budget (reduced: state obs, 2x256 nets, short runs)" if a.budget == "cpu" else "paper budget"
-    comparison(curves, demo_rate, out / "comparison.png", f"{a.object} / {a.generator}\n{label}, seed {seed}")
+    comparison(results, out / "comparison.png", f"{a.object} / {a.generator}\n{label}, seeds {seeds}")
     wall = time.time() - t0
-    table = results_table(curves, demo_rate, demo_len, a.budget)
+    table = results_table(results)
     cmdline = "python -m gpayn_policies.experiment " + " ".join(argv if argv is not None else sys.argv[1:])
-    md = (f"# {a.object} / {a.generator} — {a.budget} budget\n\n`{cmdline}`\n\nseed {seed}; wall-clock {wall / 60:.1f}"
-          f" min (demo collection {collect_s / 60:.1f} min, {len(eps)} demos); exit codes {codes}\n\n{table}\n\n"
-          "![comparison](comparison.png)\n")
+    failed = {f"{m}/seed{s}": c for (m, s), c in codes.items() if c != 0}
+    md = (f"# {a.object} / {a.generator} — {a.budget} budget\n\n`{cmdline}`\n\nseeds {seeds}; wall-clock "
+          f"{wall / 60:.1f} min (demo collection {collect_s / 60:.1f} min, {len(eps)} demos); failed runs: "
+          f"{failed or 'none'}\n\n{table}\n\n![comparison](comparison.png)\n")
     (out / "results.md").write_text(md)
     png = base64.b64encode((out / "comparison.png").read_bytes()).decode()
     html_rows = "".join(f"<tr>{''.join(f'<td>{c.strip()}</td>' for c in r.strip('|').split('|'))}</tr>"
@@ -185,11 +189,11 @@ def main(argv: list[str] | None = None) -> int:
     (out / "results.html").write_text(
         f"<html><head><meta charset='utf-8'><title>{a.object} / {a.generator}</title></head><body>"
         f"<h1>{a.object} / {a.generator} — {a.budget} budget</h1><p><code>{cmdline}</code></p>"
-        f"<p>seed {seed}; wall-clock {wall / 60:.1f} min</p><table border='1'>{html_rows}</table>"
+        f"<p>seeds {seeds}; wall-clock {wall / 60:.1f} min</p><table border='1'>{html_rows}</table>"
         f"<img src='data:image/png;base64,{png}'/></body></html>")
     print(table)
-    print(f"wrote {out}/results.md, results.html, comparison.png ({wall / 60:.1f} min)")
-    return 0 if all(c == 0 for c in codes.values()) else 1
+    print(f"wrote {out}/results.md, results.html, results.json, comparison.png ({wall / 60:.1f} min)")
+    return 0 if not failed else 1
 
 
 if __name__ == "__main__":

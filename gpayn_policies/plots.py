@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -31,21 +32,37 @@ def learning_curve(history: list[dict], path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def comparison(curves: dict[str, list[dict]], demo_success: float | None, path: Path, title: str) -> None:
-    """Fig.-5-style plot: success rate vs env steps per method, the demo pipeline as a horizontal line."""
-    fig, ax = plt.subplots(figsize=(8, 5))
+def comparison(results: dict, path: Path, title: str, ax: plt.Axes | None = None) -> None:
+    """Fig.-5-style plot from ``results.json`` content: per method the mean success across seeds with a band (the
+    95 % Student-t interval when there are several seeds, clipped to [0, 1]), the demo pipeline as a dashed line.
+    With ``ax`` it draws into that panel (grids of pairs) instead of writing ``path``."""
+    from gpayn_policies.results import t_interval
+
+    own = ax is None
+    if own:
+        fig, ax = plt.subplots(figsize=(8, 5))
     markers = "osD^vP"
-    for i, (name, hist) in enumerate(curves.items()):
-        if hist:
-            # distinct markers, shrinking sizes and line widths keep methods with identical values visible
-            ax.plot([h["step"] for h in hist], [h["success_rate"] for h in hist], marker=markers[i % len(markers)],
-                    ms=11 - 2 * i, lw=3.5 - 0.7 * i, color=f"C{i}", label=name, alpha=0.85)
-    if demo_success is not None:
-        ax.axhline(demo_success, color="k", ls="--", label=f"demo pipeline ({demo_success:.2f})")
+    for i, (name, m) in enumerate(results["methods"].items()):
+        curves = [c for c in m["seeds"].values() if c["steps"]]
+        if not curves:
+            continue
+        n = min(len(c["steps"]) for c in curves)  # seeds still running have fewer evaluations
+        steps = curves[0]["steps"][:n]
+        values = np.array([c["success"][:n] for c in curves])
+        mean = values.mean(axis=0)
+        label = f"{name} ({len(curves)} seed{'s' if len(curves) > 1 else ''})"
+        ax.plot(steps, mean, marker=markers[i % len(markers)], ms=7, lw=2, color=f"C{i}", label=label)
+        if len(curves) > 1:
+            band = np.array([t_interval(list(values[:, j])) for j in range(n)]).clip(0, 1)
+            ax.fill_between(steps, band[:, 0], band[:, 1], color=f"C{i}", alpha=0.18)
+    demo = results.get("demo_success")
+    if demo is not None:
+        ax.axhline(demo, color="k", ls="--", label=f"demo pipeline ({demo:.2f})")
     ax.set(xlabel="environment steps", ylabel="success rate (deterministic eval)", ylim=(-0.02, 1.05))
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    ax.legend(fontsize=8)
+    if own:
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)

@@ -1,0 +1,108 @@
+"""Experiment results across seeds: the machine-readable ``results.json``, the summary table and its statistics.
+
+``results.json`` (one object x generator pair)::
+
+    {"demo_success": 0.8, "demo_mean_length": 610.0, "budget": "cpu",
+     "methods": {"gpayn": {"seeds": {"0": {"steps": [...], "success": [...], "mean_length_success": [...]}},
+                           "summary": {...}}}}
+
+``mean_length_success`` is null at evaluations where no episode succeeded. Per method the summary gives the final
+success (mean and 95 % Student-t interval across seeds), the mean of each seed's last ``LAST_K`` evaluations, the
+best success, the env steps at which each seed first reached the demo pipeline's success, and the mean length of
+successful evaluation grasps over the last evaluations.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+LAST_K = 3
+"""Evaluations averaged for "final" performance (a single evaluation is noisy)."""
+
+
+def t_interval(values: list[float], confidence: float = 0.95) -> tuple[float, float]:
+    """Student-t interval of the mean across seeds; the point itself for one seed."""
+    x = np.asarray(values, dtype=float)
+    if len(x) < 2:
+        m = float(x.mean()) if len(x) else float("nan")
+        return m, m
+    from scipy import stats
+
+    half = stats.t.ppf(0.5 + confidence / 2, len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x))
+    return float(x.mean() - half), float(x.mean() + half)
+
+
+def _finite(x: float | None) -> float | None:
+    return None if x is None or not math.isfinite(x) else float(x)
+
+
+def seed_curve(history: list[dict]) -> dict:
+    """One run's evaluations: steps, success rates and mean lengths of successful episodes (null where none)."""
+    return {"steps": [int(h["step"]) for h in history], "success": [float(h["success_rate"]) for h in history],
+            "mean_length_success": [_finite(h.get("mean_steps_to_success")) for h in history]}
+
+
+def steps_to_reach(curve: dict, target: float) -> int | None:
+    for step, success in zip(curve["steps"], curve["success"], strict=True):
+        if success >= target:
+            return step
+    return None
+
+
+def method_summary(seeds: dict[str, dict], demo_success: float) -> dict:
+    curves = [c for c in seeds.values() if c["steps"]]
+    if not curves:
+        return {"seeds": 0}
+    final = [c["success"][-1] for c in curves]
+    last_k = [float(np.mean(c["success"][-LAST_K:])) for c in curves]
+    lengths = [v for c in curves for v in c["mean_length_success"][-LAST_K:] if v is not None]
+    reach = [steps_to_reach(c, demo_success) for c in curves]
+    return {
+        "seeds": len(curves), "env_steps": max(c["steps"][-1] for c in curves),
+        "final_success_mean": float(np.mean(final)), "final_success_ci95": t_interval(final),
+        f"last{LAST_K}_success_mean": float(np.mean(last_k)), f"last{LAST_K}_success_ci95": t_interval(last_k),
+        "best_success_mean": float(np.mean([max(c["success"]) for c in curves])),
+        "steps_to_demo_success": reach,
+        "mean_length_success_last": float(np.mean(lengths)) if lengths else None,
+    }
+
+
+def build_results(histories: dict[str, dict[int, list[dict]]], demo_success: float, demo_mean_length: float,
+                  budget: str) -> dict:
+    """``results.json`` content from {method: {seed: metrics history}}."""
+    methods = {}
+    for method, per_seed in histories.items():
+        seeds = {str(s): seed_curve(h) for s, h in sorted(per_seed.items())}
+        methods[method] = {"seeds": seeds, "summary": method_summary(seeds, demo_success)}
+    return {"demo_success": demo_success, "demo_mean_length": _finite(demo_mean_length), "budget": budget,
+            "methods": methods}
+
+
+def _ci(summary: dict, key: str) -> str:
+    lo, hi = summary[f"{key}_ci95"]
+    return f"{summary[f'{key}_mean']:.2f} [{lo:.2f}, {hi:.2f}]" if summary["seeds"] > 1 else \
+        f"{summary[f'{key}_mean']:.2f}"
+
+
+def results_table(results: dict) -> str:
+    """Markdown table: one row per method (mean and 95 % interval across seeds) and the demo pipeline."""
+    demo = results["demo_success"]
+    budget = results["budget"]
+    lines = [f"Budget: **{budget}**" + (" (reduced CPU settings, not the paper's)" if budget == "cpu" else ""), "",
+             f"| method | seeds | final success | mean of last {LAST_K} evals | best success | steps to reach demo "
+             f"success ({demo:.2f}), per seed | mean length of successful eval grasps (last {LAST_K}) | env steps |",
+             "|---|---|---|---|---|---|---|---|"]
+    for name, m in results["methods"].items():
+        s = m["summary"]
+        if not s["seeds"]:
+            lines.append(f"| {name} | 0 | (no evaluation) | | | | | |")
+            continue
+        reach = ", ".join("never" if r is None else str(r) for r in s["steps_to_demo_success"])
+        length = "-" if s["mean_length_success_last"] is None else f"{s['mean_length_success_last']:.0f}"
+        lines.append(f"| {name} | {s['seeds']} | {_ci(s, 'final_success')} | {_ci(s, f'last{LAST_K}_success')} | "
+                     f"{s['best_success_mean']:.2f} | {reach} | {length} | {s['env_steps']} |")
+    dl = results.get("demo_mean_length")
+    lines.append(f"| demo pipeline | | {demo:.2f} | | | | {'-' if dl is None else f'{dl:.0f}'} | |")
+    return "\n".join(lines)

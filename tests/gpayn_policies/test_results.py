@@ -1,0 +1,65 @@
+"""results.json across seeds, its statistics and the multi-seed experiment command end to end."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from gpayn_policies.results import build_results, results_table, t_interval
+
+
+def _history(success: list[float], lengths: list[float]) -> list[dict]:
+    return [{"step": 10 * (i + 1), "success_rate": s, "mean_steps_to_success": n}
+            for i, (s, n) in enumerate(zip(success, lengths, strict=True))]
+
+
+def test_results_json_has_the_schema_and_the_statistics_across_seeds() -> None:
+    nan = float("nan")
+    histories = {"gpayn": {0: _history([0.2, 0.6, 0.8, 0.9], [300, 200, 150, 100]),
+                           1: _history([0.0, 0.4, 0.6, 0.7], [nan, 250, 200, 180])},
+                 "sac": {0: _history([0.0, 0.0, 0.0, 0.0], [nan] * 4)}}
+    r = build_results(histories, demo_success=0.7, demo_mean_length=610.0, budget="cpu")
+    assert set(r) >= {"demo_success", "methods"} and r["demo_success"] == 0.7
+    seed1 = r["methods"]["gpayn"]["seeds"]["1"]
+    assert seed1 == {"steps": [10, 20, 30, 40], "success": [0.0, 0.4, 0.6, 0.7],
+                     "mean_length_success": [None, 250.0, 200.0, 180.0]}
+    s = r["methods"]["gpayn"]["summary"]
+    assert s["final_success_mean"] == pytest.approx(0.8)
+    assert s["last3_success_mean"] == pytest.approx((0.6 + 0.8 + 0.9 + 0.4 + 0.6 + 0.7) / 6)
+    assert s["steps_to_demo_success"] == [30, 40]
+    lo, hi = s["final_success_ci95"]
+    # half width = t(0.975, 1 dof) * sd / sqrt(n)
+    assert lo < 0.8 < hi and hi - lo == pytest.approx(2 * 12.706 * math.sqrt(0.02) / math.sqrt(2), rel=1e-3)
+    assert r["methods"]["sac"]["summary"]["steps_to_demo_success"] == [None]
+    json.dumps(r, allow_nan=False)  # strict JSON: no NaN anywhere
+    table = results_table(r)
+    assert "| gpayn | 2 | 0.80 [" in table and "| sac | 1 | 0.00 |" in table and "never" in table
+
+
+def test_t_interval_of_one_value_is_the_value() -> None:
+    assert t_interval([0.5]) == (0.5, 0.5)
+
+
+@pytest.mark.slow
+def test_multi_seed_experiment_writes_results_for_every_seed(tmp_path: Path, monkeypatch) -> None:
+    from gpayn_policies.experiment import main
+
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "exp"
+    rc = main(["--methods", "gpayn,sac", "--seeds", "0,1", "--steps", "40", "--eval-every", "20",
+               "--eval-episodes", "1", "--demo-episodes", "2", "--out", str(out)])
+    assert rc == 0
+    r = json.loads((out / "results.json").read_text())
+    assert set(r["methods"]) == {"gpayn", "sac"}
+    for m in ("gpayn", "sac"):
+        assert set(r["methods"][m]["seeds"]) == {"0", "1"}
+        assert r["methods"][m]["seeds"]["1"]["steps"] == [20, 40]
+    for f in ("comparison.png", "results.md", "results.html", "metrics/gpayn__seed1.csv", "cards/sac__seed0.md"):
+        assert (out / f).is_file(), f
+    # the same command again skips the finished runs
+    assert main(["--methods", "gpayn,sac", "--seeds", "0,1", "--steps", "40", "--eval-every", "20",
+                 "--eval-episodes", "1", "--demo-episodes", "2", "--out", str(out)]) == 0
+    assert json.loads((out / "results.json").read_text())["methods"]["gpayn"]["seeds"]["0"]["steps"] == [20, 40]
