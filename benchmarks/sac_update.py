@@ -1,16 +1,24 @@
 """Gradient updates per second: gpayn ``SACAgent.update`` vs Stable-Baselines3 ``SAC.train`` with the same networks.
 
 Both sides sample a batch from a replay buffer of random transitions and run one full SAC gradient step (alpha,
-twin critic, actor, Polyak) per update, with the paper's sizes by default: obs 2583 (G-PAYN vision observation),
-action 15, 2 x 1024 ReLU MLPs, batch 256, fp32. Timing blocks of the two alternate and the median block rate is
+twin critic, actor, Polyak) per update. Timing blocks of the runners alternate and the median block rate is
 reported (and the median of per-round ratios), which keeps slow phases of a shared machine from favouring one side.
 
-    .venv/bin/python benchmarks/sac_update.py                 # CPU (+ CUDA when available)
-    .venv/bin/python benchmarks/sac_update.py --obs-dim 560 --threads 1 --devices cpu
+Sizes (``--dims``):
 
-Also timed (``--no-pre-update-variant`` skips it): ours with ``actor_uses_updated_critic=False``, which shares the
-critic's observation projection between critic and actor losses. The last line is ``ratio X.XX``: ours with the
-default (reference) update order / SB3, on the first device.
+- ``paper`` (default): obs 2583 (G-PAYN vision observation), action 15, 2 x 1024 ReLU MLPs, batch 256;
+- ``cpu``: the CPU budget's sizes, obs 23, action 15, 2 x 256, batch 256, one thread unless ``--threads``.
+
+Our runners: ``ours`` is the reference update (fp32, eager: the "before"); ``ours_fast`` adds the update speed-ups
+(``--fast``, default ``matmul_precision="bf16"``: the "after"). ``ours_pre`` (skip with ``--no-pre-update-variant``; off by default at ``--dims cpu``)
+is the fp32 reference with ``actor_uses_updated_critic=False``. The last line is ``ratio X.XX``: ours_fast / SB3 on
+the first device.
+
+    PYTHONPATH=. .venv/bin/python benchmarks/sac_update.py                 # paper sizes, CPU (+ CUDA when available)
+    PYTHONPATH=. .venv/bin/python benchmarks/sac_update.py --dims cpu      # CPU budget: ms per update before/after
+    PYTHONPATH=. .venv/bin/python benchmarks/sac_update.py --obs-dim 560 --threads 1 --devices cpu
+
+(``PYTHONPATH=.`` makes this checkout's ``gpayn_policies`` win over an editable install of another checkout.)
 """
 
 from __future__ import annotations
@@ -25,6 +33,7 @@ import torch
 from stable_baselines3 import SAC
 from stable_baselines3.common.logger import configure
 
+import gpayn_policies
 from gpayn_policies.agent import SACAgent
 from gpayn_policies.buffer import ReplayBuffer
 from gpayn_policies.config import SACConfig
@@ -50,9 +59,17 @@ def _random_rows(n: int, obs_dim: int, action_dim: int, seed: int) -> dict[str, 
     }
 
 
-def build_ours(args: argparse.Namespace, device: str, rows: dict[str, np.ndarray], actor_uses_updated_critic: bool):
+FAST = {
+    "bf16": {"matmul_precision": "bf16"},
+}
+"""The ``--fast`` choices: the config of the ``ours_fast`` runner."""
+
+DIMS = {"paper": (2583, 15, [1024, 1024]), "cpu": (23, 15, [256, 256])}
+
+
+def build_ours(args: argparse.Namespace, device: str, rows: dict[str, np.ndarray], **overrides):
     cfg = SACConfig(hidden_sizes=tuple(args.hidden), batch_size=args.batch, buffer_size=args.buffer_rows,
-                    target_entropy=-float(args.action_dim), actor_uses_updated_critic=actor_uses_updated_critic)
+                    target_entropy=-float(args.action_dim), **overrides)
     agent = SACAgent(args.obs_dim, args.action_dim, cfg, device=device, seed=0)
     buffer = ReplayBuffer(args.buffer_rows, args.obs_dim, args.action_dim, device=device)
     buffer.add_batch(rows["obs"], rows["action"], rows["reward"], rows["next_obs"], rows["terminated"],
@@ -94,7 +111,8 @@ def _sync(device: str) -> None:
 
 
 LABELS = {
-    "ours": "ours (SB3 update order, default)",
+    "ours": "ours (reference: fp32, eager)",
+    "ours_fast": "ours + speed-ups",
     "ours_pre": "ours (actor_uses_updated_critic=False)",
     "sb3": "SB3 SAC.train",
 }
@@ -107,13 +125,19 @@ def measure(args: argparse.Namespace, device: str) -> dict[str, float]:
     shared machine it tracks what a dedicated one would show better than wall time does.
     """
     rows = _random_rows(args.buffer_rows, args.obs_dim, args.action_dim, seed=0)
-    runners = {"ours": build_ours(args, device, rows, True), "sb3": build_sb3(args, device, rows)}
+    runners = {"ours": build_ours(args, device, rows), "ours_fast": build_ours(args, device, rows, **FAST[args.fast]),
+               "sb3": build_sb3(args, device, rows)}
     if args.pre_update_variant:
-        runners["ours_pre"] = build_ours(args, device, rows, False)
+        runners["ours_pre"] = build_ours(args, device, rows, actor_uses_updated_critic=False)
+    labels = LABELS | {"ours_fast": f"ours + {args.fast}"}
     wall: dict[str, list[float]] = {name: [] for name in runners}
     cpu: dict[str, list[float]] = {name: [] for name in runners}
-    for run in runners.values():  # warm-up: allocator, kernels, Adam state
+    for name, run in runners.items():  # warm-up: allocator, kernels, Adam state, torch.compile
+        start = time.perf_counter()
         run(args.warmup)
+        if name == "ours_fast":
+            print(f"[{device}] {labels[name]}: warm-up ({args.warmup} updates, incl. compilation) "
+                  f"{time.perf_counter() - start:.1f} s")
     _sync(device)
     for _ in range(args.repeats):
         for name, run in runners.items():
@@ -125,39 +149,60 @@ def measure(args: argparse.Namespace, device: str) -> dict[str, float]:
     ratios = {}
     for name in runners:
         blocks = ", ".join(f"{x:.2f}" for x in wall[name])
-        print(f"[{device}] {LABELS[name]:40s} {statistics.median(wall[name]):8.2f} updates/s wall, "
+        rate = statistics.median(wall[name])
+        print(f"[{device}] {labels[name]:40s} {rate:8.2f} updates/s wall ({1e3 / rate:7.2f} ms/update), "
               f"{statistics.median(cpu[name]):8.2f} per CPU-second  (wall blocks: {blocks})")
     for name in (n for n in runners if n != "sb3"):
         ratios[name] = statistics.median(a / b for a, b in zip(wall[name], wall["sb3"], strict=True))
         cpu_ratio = statistics.median(a / b for a, b in zip(cpu[name], cpu["sb3"], strict=True))
-        print(f"[{device}] {LABELS[name]} / SB3 = {ratios[name]:.2f} wall, {cpu_ratio:.2f} CPU time "
+        print(f"[{device}] {labels[name]} / SB3 = {ratios[name]:.2f} wall, {cpu_ratio:.2f} CPU time "
               "(median of per-round ratios)")
+    before, after = 1e3 / statistics.median(wall["ours"]), 1e3 / statistics.median(wall["ours_fast"])
+    speedup = statistics.median(a / b for a, b in zip(wall["ours_fast"], wall["ours"], strict=True))
+    cpu_speedup = statistics.median(a / b for a, b in zip(cpu["ours_fast"], cpu["ours"], strict=True))
+    print(f"[{device}] before (reference) {before:.2f} ms/update, after ({args.fast}) {after:.2f} ms/update: "
+          f"{speedup:.2f}x wall, {cpu_speedup:.2f}x CPU time (median of per-round ratios)")
     return ratios
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--obs-dim", type=int, default=2583, help="observation size (2583 = paper's vision obs)")
-    parser.add_argument("--action-dim", type=int, default=15)
-    parser.add_argument("--hidden", type=int, nargs="+", default=[1024, 1024])
+    parser.add_argument("--dims", choices=list(DIMS), default="paper",
+                        help="paper: obs 2583, 2 x 1024; cpu: the CPU budget's obs 23, 2 x 256, one thread")
+    parser.add_argument("--obs-dim", type=int, default=None, help="observation size (overrides --dims)")
+    parser.add_argument("--action-dim", type=int, default=None)
+    parser.add_argument("--hidden", type=int, nargs="+", default=None)
     parser.add_argument("--batch", type=int, default=256)
     parser.add_argument("--buffer-rows", type=int, default=20_000, help="random transitions in both buffers")
-    parser.add_argument("--updates", type=int, default=4, help="updates per timing block")
-    parser.add_argument("--warmup", type=int, default=2)
+    parser.add_argument("--updates", type=int, default=None, help="updates per timing block (4 paper, 40 cpu)")
+    parser.add_argument("--warmup", type=int, default=3)
     parser.add_argument("--repeats", type=int, default=8, help="rounds; each times every runner once")
-    parser.add_argument("--threads", type=int, default=torch.get_num_threads(), help="torch.set_num_threads for both")
+    parser.add_argument("--threads", type=int, default=None,
+                        help="torch.set_num_threads for all runners (default: 1 at --dims cpu, else torch's)")
     parser.add_argument("--devices", nargs="+", default=None, help="default: cpu, plus cuda when available")
+    parser.add_argument("--fast", choices=list(FAST), default="bf16", help="speed-ups of ours_fast")
+    parser.add_argument("--pre-update-variant", dest="pre_update_variant", action="store_true", default=None,
+                        help="also time the fp32 actor_uses_updated_critic=False variant (default at paper dims)")
     parser.add_argument("--no-pre-update-variant", dest="pre_update_variant", action="store_false",
                         help="skip timing the actor_uses_updated_critic=False variant")
     args = parser.parse_args(argv)
+    obs_dim, action_dim, hidden = DIMS[args.dims]
+    args.obs_dim = args.obs_dim or obs_dim
+    args.action_dim = args.action_dim or action_dim
+    args.hidden = args.hidden or hidden
+    args.updates = args.updates or (40 if args.dims == "cpu" else 4)
+    if args.pre_update_variant is None:
+        args.pre_update_variant = args.dims == "paper"
+    threads = args.threads or (1 if args.dims == "cpu" else torch.get_num_threads())
 
-    torch.set_num_threads(args.threads)
+    torch.set_num_threads(threads)
     devices = args.devices or (["cpu", "cuda"] if torch.cuda.is_available() else ["cpu"])
     print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, obs {args.obs_dim}, action "
-          f"{args.action_dim}, hidden {args.hidden}, batch {args.batch}")
+          f"{args.action_dim}, hidden {args.hidden}, batch {args.batch}, gpayn_policies from "
+          f"{gpayn_policies.__path__[0]}")
     results = [measure(args, device) for device in devices]
     first = results[0]
-    print(f"ratio {first['ours']:.2f}")
+    print(f"ratio {first['ours_fast']:.2f}")
 
 
 if __name__ == "__main__":

@@ -25,7 +25,7 @@ from gpayn_policies.buffer import Batch
 from gpayn_policies.config import SACConfig
 from gpayn_policies.errors import NonFiniteLossError
 from gpayn_policies.methods import for_config
-from gpayn_policies.networks import SquashedGaussianActor, TwinCritic
+from gpayn_policies.networks import MATMUL_DTYPES, SquashedGaussianActor, TwinCritic
 
 
 class UpdateMetrics(Mapping[str, float]):
@@ -83,12 +83,14 @@ class SACAgent:
         self.generator = torch.Generator(self.device).manual_seed(seed + 1)
         """Drives every policy sample of ``update`` and ``act``."""
 
+        matmul_dtype = MATMUL_DTYPES[cfg.matmul_precision]
         self.actor = SquashedGaussianActor(
-            obs_dim, action_dim, cfg.hidden_sizes, cfg.log_std_min, cfg.log_std_max, generator=init_rng
+            obs_dim, action_dim, cfg.hidden_sizes, cfg.log_std_min, cfg.log_std_max, generator=init_rng,
+            matmul_dtype=matmul_dtype,
         ).to(self.device)
-        self.critic = TwinCritic(obs_dim, action_dim, cfg.hidden_sizes, cfg.n_critics, generator=init_rng).to(
-            self.device
-        )
+        self.critic = TwinCritic(
+            obs_dim, action_dim, cfg.hidden_sizes, cfg.n_critics, generator=init_rng, matmul_dtype=matmul_dtype
+        ).to(self.device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
 
         self.log_alpha = torch.tensor(math.log(cfg.initial_alpha), device=self.device, requires_grad=True)

@@ -5,6 +5,12 @@ PyTorch's default ``nn.Linear`` init U(-1/sqrt(fan_in), 1/sqrt(fan_in)) for weig
 log-std head clamped to [log_std_min, log_std_max], and ``n_critics`` independent Q-MLPs on concat(obs, action).
 
 Actions live in the scaled box [-1, 1]^A; mapping to environment units is the caller's job.
+
+``matmul_dtype=torch.bfloat16`` (``SACConfig.matmul_precision="bf16"``) runs the large layers (both sides at least
+``LOW_PRECISION_MIN_WIDTH`` wide: the hidden-to-hidden layers, and the input layer when the observation is wide) as
+bf16 matmuls with fp32 accumulation, on bf16 activations; the small input layers and every output head (Q-values,
+mu, log_std) stay fp32. Parameters, gradients and optimizer state stay fp32 ("master weights"): each forward casts the
+weights it uses, and autograd casts their gradients back. On CPUs with AMX-BF16 this is ~4x faster per matmul.
 """
 
 from __future__ import annotations
@@ -26,6 +32,17 @@ would add ~-13 nats of tanh correction plus a huge Gaussian term and dominate AW
 (atanh = 3.8, within the policy's reach) the density and its gradient stay sane."""
 
 
+MATMUL_DTYPES = {"fp32": torch.float32, "bf16": torch.bfloat16}
+"""``SACConfig.matmul_precision`` -> the ``matmul_dtype`` of the networks."""
+LOW_PRECISION_MIN_WIDTH = 64
+"""With a low-precision ``matmul_dtype``, a layer runs in it only when both its fan-in and fan-out reach this."""
+
+
+def _layer_dtype(fan_in: int, fan_out: int, matmul_dtype: torch.dtype) -> torch.dtype:
+    """The compute dtype of a ``fan_in -> fan_out`` layer: ``matmul_dtype`` for large layers, else fp32."""
+    return matmul_dtype if min(fan_in, fan_out) >= LOW_PRECISION_MIN_WIDTH else torch.float32
+
+
 def init_fan_in_uniform_(tensor: Tensor, fan_in: int, generator: torch.Generator | None = None) -> Tensor:
     """In-place U(-1/sqrt(fan_in), 1/sqrt(fan_in)): ``nn.Linear``'s default init for weight and bias."""
     bound = 1.0 / math.sqrt(fan_in)
@@ -42,6 +59,7 @@ class MLP(nn.Sequential):
         hidden_sizes: Sequence[int],
         out_dim: int | None = None,
         generator: torch.Generator | None = None,
+        matmul_dtype: torch.dtype = torch.float32,
     ) -> None:
         layers: list[nn.Module] = []
         sizes = [in_dim, *hidden_sizes]
@@ -55,6 +73,23 @@ class MLP(nn.Sequential):
             if isinstance(layer, nn.Linear):
                 init_fan_in_uniform_(layer.weight, layer.in_features, generator)
                 init_fan_in_uniform_(layer.bias, layer.in_features, generator)
+        self.layer_dtypes = [_layer_dtype(m.in_features, m.out_features, matmul_dtype)
+                             for m in self if isinstance(m, nn.Linear)]
+        self.mixed_precision = any(dt != torch.float32 for dt in self.layer_dtypes)
+
+    def forward(self, x: Tensor) -> Tensor:
+        """The plain ``nn.Sequential`` forward, or (mixed precision) each Linear in its layer's dtype; the output is
+        in the last layer's dtype (a bf16 trunk feeds its head, which casts back)."""
+        if not self.mixed_precision:
+            return super().forward(x)
+        dtypes = iter(self.layer_dtypes)
+        for layer in self:
+            if isinstance(layer, nn.Linear):
+                dt = next(dtypes)
+                x = F.linear(x.to(dt), layer.weight.to(dt), layer.bias.to(dt))
+            else:
+                x = layer(x)
+        return x
 
 
 class PolicySample(NamedTuple):
@@ -67,6 +102,13 @@ class PolicySample(NamedTuple):
 def _tanh_log_det(pre_tanh: Tensor) -> Tensor:
     """sum_i log(1 - tanh(u_i)^2), written stably as 2 * (log 2 - u - softplus(-2u))."""
     return (2.0 * (_LOG_2 - pre_tanh - F.softplus(-2.0 * pre_tanh))).sum(-1)
+
+
+def squashed_sample(mu: Tensor, log_std: Tensor, eps: Tensor) -> PolicySample:
+    """The sample tanh(mu + exp(log_std) * eps) of standard-normal noise ``eps`` (B, A), with its log-density."""
+    pre_tanh = mu + log_std.exp() * eps
+    gaussian = (-0.5 * eps.square() - log_std - _LOG_SQRT_2PI).sum(-1)
+    return PolicySample(torch.tanh(pre_tanh), gaussian - _tanh_log_det(pre_tanh))
 
 
 class SquashedGaussianActor(nn.Module):
@@ -88,28 +130,27 @@ class SquashedGaussianActor(nn.Module):
         log_std_min: float = -20.0,
         log_std_max: float = 2.0,
         generator: torch.Generator | None = None,
+        matmul_dtype: torch.dtype = torch.float32,
     ) -> None:
         super().__init__()
         self.action_dim = action_dim
         self.log_std_min = log_std_min
         self.log_std_max = log_std_max
-        self.trunk = MLP(obs_dim, hidden_sizes, generator=generator)
+        self.trunk = MLP(obs_dim, hidden_sizes, generator=generator, matmul_dtype=matmul_dtype)
         self.head = nn.Linear(self.trunk.out_features, 2 * action_dim)  # [mu | log_std]
         init_fan_in_uniform_(self.head.weight, self.head.in_features, generator)
         init_fan_in_uniform_(self.head.bias, self.head.in_features, generator)
 
     def forward(self, obs: Tensor) -> tuple[Tensor, Tensor]:
         """(mu, log_std) of the pre-tanh Gaussian, each (B, A); log_std hard-clamped like SB3."""
-        mu, log_std = self.head(self.trunk(obs)).chunk(2, dim=-1)
+        mu, log_std = self.head(self.trunk(obs).float()).chunk(2, dim=-1)
         return mu, log_std.clamp(self.log_std_min, self.log_std_max)
 
     def sample(self, obs: Tensor, generator: torch.Generator | None = None) -> PolicySample:
         """Reparameterised sample a = tanh(mu + sigma * eps) with its log-prob (gradients flow through both)."""
         mu, log_std = self(obs)
         eps = torch.randn(mu.shape, generator=generator, device=mu.device, dtype=mu.dtype)
-        pre_tanh = mu + log_std.exp() * eps
-        gaussian = (-0.5 * eps.square() - log_std - _LOG_SQRT_2PI).sum(-1)
-        return PolicySample(torch.tanh(pre_tanh), gaussian - _tanh_log_det(pre_tanh))
+        return squashed_sample(mu, log_std, eps)
 
     def log_prob(self, obs: Tensor, action: Tensor) -> Tensor:
         """log pi(action | obs) of given actions in [-1, 1] (clipped to +-ATANH_CLIP first), shape (B,)."""
@@ -142,11 +183,15 @@ class TwinCritic(nn.Module):
         hidden_sizes: Sequence[int],
         n_critics: int = 2,
         generator: torch.Generator | None = None,
+        matmul_dtype: torch.dtype = torch.float32,
     ) -> None:
         super().__init__()
         sizes = [*hidden_sizes, 1]
         fan_in = obs_dim + action_dim
         self.n_critics = n_critics
+        # the first layer's dtype follows its (large) observation part; the action part joins it in that dtype
+        self.in_dtype = _layer_dtype(obs_dim, sizes[0], matmul_dtype)
+        self.layer_dtypes = [_layer_dtype(i, o, matmul_dtype) for i, o in zip(sizes[:-1], sizes[1:], strict=True)]
         self.in_obs = nn.Parameter(torch.empty(n_critics, obs_dim, sizes[0]))
         self.in_action = nn.Parameter(torch.empty(n_critics, action_dim, sizes[0]))
         self.in_bias = nn.Parameter(torch.empty(n_critics, 1, sizes[0]))
@@ -177,7 +222,8 @@ class TwinCritic(nn.Module):
         weight, bias = self.in_obs, self.in_bias
         if detach_params:
             weight, bias = weight.detach(), bias.detach()
-        return torch.baddbmm(bias, obs.expand(self.n_critics, *obs.shape), weight)
+        dt = self.in_dtype
+        return torch.baddbmm(bias.to(dt), obs.to(dt).expand(self.n_critics, *obs.shape), weight.to(dt))
 
     def q_from_features(self, obs_features: Tensor, action: Tensor, *, detach_params: bool = False) -> Tensor:
         """Finish ``forward`` from ``obs_features`` for actions (B, A) or (K, B, A)."""
@@ -191,8 +237,10 @@ class TwinCritic(nn.Module):
         h = obs_features
         if n_sets > 1:
             h = h.unsqueeze(1).expand(n, n_sets, batch, width).reshape(n, n_sets * batch, width)
+        dt = h.dtype
         flat_action = action.reshape(1, n_sets * batch, action.shape[-1]).expand(n, -1, -1)
-        h = torch.baddbmm(h, flat_action, param(self.in_action))
-        for w, b in zip(self.weights, self.biases, strict=True):
-            h = torch.baddbmm(param(b), h.relu_(), param(w))  # in place: baddbmm's backward does not need its output
+        h = torch.baddbmm(h, flat_action.to(dt), param(self.in_action).to(dt))
+        for w, b, dt in zip(self.weights, self.biases, self.layer_dtypes, strict=True):
+            # relu in place: baddbmm's backward does not need its output
+            h = torch.baddbmm(param(b).to(dt), h.relu_().to(dt), param(w).to(dt))
         return h.view(n, *lead)
