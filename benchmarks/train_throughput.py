@@ -29,6 +29,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 CPU_BUDGET = ["--obs", "state", "--hidden", "256,256", "--batch-size", "256", "--buffer-size", "200000",
               "--max-episode-steps", "1000", "--budget", "cpu"]
+OURS_ONLY = ["--precision", "bf16"]  # the CPU budget's setting (configs/experiments); the old CLI has no such flag
 
 
 def ensure_dataset(root: Path, episodes: int) -> None:
@@ -49,7 +50,7 @@ def run_ours(root: Path, out: Path, args: argparse.Namespace) -> tuple[dict, lis
     from gpayn_policies.train import build_config
     from gpayn_policies.trainer import train
 
-    cfg = build_config(train_args(root, out, args.steps, args.eval_every, args.eval_episodes))
+    cfg = build_config(train_args(root, out, args.steps, args.eval_every, args.eval_episodes) + OURS_ONLY)
     actions: list[np.ndarray] = []
     t0 = time.perf_counter()
     train(cfg, on_step=actions.append)

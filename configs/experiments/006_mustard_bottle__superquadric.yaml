@@ -30,5 +30,5 @@ budgets:
       eval_episodes: 10
       device: cpu
       max_episode_steps: 1000
-      sac: {hidden_sizes: [256, 256], batch_size: 256, buffer_size: 200000}
+      sac: {hidden_sizes: [256, 256], batch_size: 256, buffer_size: 200000, matmul_precision: bf16}
       methods: {awac: {offline_steps: 5000}}
