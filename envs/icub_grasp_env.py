@@ -50,6 +50,9 @@ ACTION_SCALE = _action_scale()
 
 class ICubGraspEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": int(1 / (C.TIMESTEP * C.N_SUBSTEPS))}
+    one_pass_render = True
+    """The generators' depth image and object mask come from one render pass; False: a depth pass and a
+    segmentation pass (the old path, the same arrays)."""
 
     def __init__(self, object: str = "004_sugar_box", grasp_generator: str = "true_pose", obs_mode: str = "state",
                  include_images: bool = False, render_mode: str | None = None, seed: int | None = None,
@@ -317,6 +320,9 @@ class ICubGraspEnv(gym.Env):
         return self._observation(touch), out.reward, out.terminated, out.truncated, info
 
     def _render_depth(self) -> tuple[np.ndarray, np.ndarray]:
+        """Head-camera depth [m] and object mask (one render pass, see ``HeadCamera.depth_and_geom_mask``)."""
+        if self.one_pass_render:
+            return self.camera.depth_and_geom_mask(self.data, self._is_object_geom)
         depth = self.camera.depth(self.data)
         seg = self.camera.segmentation(self.data)
         return depth, self._is_object_geom[np.clip(seg, 0, None)] & (seg >= 0)

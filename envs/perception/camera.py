@@ -90,6 +90,71 @@ class HeadCamera:
         ids[seg[..., 1] != int(mujoco.mjtObj.mjOBJ_GEOM)] = -1
         return ids
 
+    def depth_and_segmentation(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """``(depth(data), segmentation(data))`` from one render pass instead of two.
+
+        ``mujoco.Renderer`` renders its depth image with the segmentation flags set, so the depth and the
+        segmentation colours of one such pass are both read back (``mjr_readPixels`` reads the two buffers at
+        once) and converted as the renderer converts them: the arrays equal those of the two separate calls.
+        Falls back to the two calls where the renderer's internals differ from what this relies on.
+        """
+        parts = self._depth_and_segids(data)
+        if parts is None:
+            return self.depth(data), self.segmentation(data)
+        depth, segimage, segid_geom = parts
+        return depth, segid_geom[segimage]
+
+    def depth_and_geom_mask(self, data: mujoco.MjData, geoms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Depth [m] (H, W) and the mask (H, W) of the pixels whose geom id ``g`` has ``geoms[g]`` True, from one
+        render pass (as ``depth_and_segmentation``; the mask is ``geoms[ids] & (ids >= 0)`` of its ids)."""
+        geoms = np.asarray(geoms, dtype=bool)
+        parts = self._depth_and_segids(data)
+        if parts is None:
+            depth, ids = self.depth(data), self.segmentation(data)
+            return depth, geoms[np.clip(ids, 0, None)] & (ids >= 0)
+        depth, segimage, segid_geom = parts
+        segid_mask = np.zeros(len(segid_geom), dtype=bool)
+        shown = segid_geom >= 0
+        segid_mask[shown] = geoms[segid_geom[shown]]
+        return depth, segid_mask[segimage]
+
+    def _depth_and_segids(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """One segmentation-flagged pass: depth [m] (H, W), the segmentation id image (H, W; 0 = background, else
+        the scene geom's ``segid + 1``) and the geom id of each such id (-1: background or not a geom); None if
+        this ``mujoco.Renderer`` lacks the internals it uses (then the caller renders the two passes)."""
+        r = self.renderer
+        scene, ctx, rect = (getattr(r, name, None) for name in ("_scene", "_mjr_context", "_rect"))
+        if scene is None or ctx is None or rect is None or not hasattr(r, "_gl_context"):
+            return None
+        r.update_scene(data, camera=self.camera)
+        segid_geom = np.full(scene.ngeom + 1, -1, dtype=np.int64)
+        for g in scene.geoms[:scene.ngeom]:
+            if g.segid != -1 and g.objtype == int(mujoco.mjtObj.mjOBJ_GEOM):
+                segid_geom[g.segid + 1] = g.objid
+        flags = scene.flags.copy()
+        try:
+            # The flags mujoco.Renderer.render sets for both its depth and its segmentation images.
+            scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = True
+            scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = True
+            if r._gl_context:
+                r._gl_context.make_current()
+            rgb = np.empty((self.height, self.width, 3), dtype=np.uint8)
+            raw = np.empty((self.height, self.width), dtype=np.float32)
+            mujoco.mjr_render(rect, scene, ctx)
+            mujoco.mjr_readPixels(rgb, raw, rect, ctx)
+        finally:
+            np.copyto(scene.flags, flags)
+        high_bytes = _any_green_blue(rgb)
+        if r._gl_context:  # EGL, OSMesa and GLFW images come out upside down (as in mujoco.Renderer.render)
+            rgb, raw = rgb[::-1], raw[::-1]
+        depth = _metric_depth(raw, self.model, orthographic=bool(scene.camera[0].orthographic))
+        if high_bytes:
+            image3 = rgb.astype(np.uint32)
+            segimage = image3[:, :, 0] + image3[:, :, 1] * (2**8) + image3[:, :, 2] * (2**16)
+        else:  # no green or blue bytes (fewer than 255 scene geoms): the id is the red byte
+            segimage = rgb[..., 0]
+        return depth, segimage, segid_geom
+
     def pose(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         cam = data.camera(self.camera)
         return cam.xpos.copy(), cam.xmat.reshape(3, 3).copy()
@@ -98,6 +163,36 @@ class HeadCamera:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+_GREEN_BLUE = np.tile(np.array([0, 255, 255], dtype=np.uint8), 4).view(np.uint32)
+"""Masks of the green and blue bytes of 4 RGB pixels (12 bytes) read as 3 uint32 words (any byte order)."""
+
+
+def _any_green_blue(rgb: np.ndarray) -> bool:
+    """``rgb[..., 1:].any()`` of a C-contiguous (H, W, 3) uint8 image, ~6x faster (word-wise on 4 pixels)."""
+    if rgb.size % 12 or not rgb.flags.c_contiguous:
+        return bool(rgb[..., 1:].any())
+    words = rgb.reshape(-1).view(np.uint32).reshape(-1, 3)
+    return bool(np.bitwise_and(words, _GREEN_BLUE).any())
+
+
+def _metric_depth(raw: np.ndarray, model: mujoco.MjModel, *, orthographic: bool) -> np.ndarray:
+    """Metric depth [m] of a raw (reversed-Z) depth buffer, computed exactly as ``mujoco.Renderer.render`` does."""
+    extent = model.stat.extent
+    zfar = np.float32(model.vis.map.zfar * extent)
+    znear = np.float32(model.vis.map.znear * extent)
+    out_64 = raw.astype(np.float64)  # C-contiguous, whatever the layout of raw
+    if orthographic:
+        out_64 = zfar - out_64 * (zfar - znear)
+    else:
+        c_coef = -(zfar + znear) / (zfar - znear)
+        d_coef = -(np.float32(2) * zfar * znear) / (zfar - znear)
+        c_coef = np.float32(-0.5) * c_coef - np.float32(0.5)
+        d_coef = np.float32(-0.5) * d_coef
+        out_64 += c_coef  # in place: the same float64 arithmetic as d_coef / (out_64 + c_coef)
+        np.divide(d_coef, out_64, out=out_64)
+    return out_64.astype(np.float32)
 
 
 def depth_to_points(depth: np.ndarray, mask: np.ndarray, cam_pos: np.ndarray, cam_rot: np.ndarray,
