@@ -131,6 +131,7 @@ class HeadCamera:
         for g in scene.geoms[:scene.ngeom]:
             if g.segid != -1 and g.objtype == int(mujoco.mjtObj.mjOBJ_GEOM):
                 segid_geom[g.segid + 1] = g.objid
+        self._skip_meshes_outside_view(scene)
         flags = scene.flags.copy()
         try:
             # The flags mujoco.Renderer.render sets for both its depth and its segmentation images.
@@ -154,6 +155,52 @@ class HeadCamera:
         else:  # no green or blue bytes (fewer than 255 scene geoms): the id is the red byte
             segimage = rgb[..., 0]
         return depth, segimage, segid_geom
+
+    def _skip_meshes_outside_view(self, scene: mujoco.MjvScene) -> None:
+        """Leave out of the scene's next render the mesh geoms whose bounding box lies wholly outside the view
+        frustum (beyond one of its side planes or behind the near plane, with a 1 cm margin): they cannot put a
+        sample in the image, and in the segmentation render (no lighting, so no shadows or reflections) nothing
+        else of them shows. The arm's meshes (~100k triangles) are mostly outside the head camera's view, and
+        llvmpipe (software GL) transforms and clips each of their triangles: skipping them saves ~20% of a pass.
+        A mesh geom is skipped by giving its scene copy ``dataid = -1`` (mjr_render then draws no mesh for it);
+        ``update_scene`` rebuilds the scene before every render."""
+        mesh, geom = int(mujoco.mjtGeom.mjGEOM_MESH), int(mujoco.mjtObj.mjOBJ_GEOM)
+        idx = [i for i in range(scene.ngeom) if scene.geoms[i].type == mesh and scene.geoms[i].objtype == geom
+               and scene.geoms[i].dataid >= 0]
+        if not idx:
+            return
+        c0, c1 = scene.camera[0], scene.camera[1]  # mjr_render draws a mono view from their average
+        if c0.orthographic or c0.frustum_near <= 0.0:
+            return
+        pos = (np.asarray(c0.pos, np.float64) + np.asarray(c1.pos, np.float64)) / 2.0
+        fwd = np.asarray(c0.forward, np.float64) + np.asarray(c1.forward, np.float64)
+        up = np.asarray(c0.up, np.float64) + np.asarray(c1.up, np.float64)
+        fwd /= np.linalg.norm(fwd)
+        up -= (up @ fwd) * fwd
+        up /= np.linalg.norm(up)
+        right = np.cross(fwd, up)
+        near = float(c0.frustum_near)
+        half_w = float(c0.frustum_width) or 0.5 * self.width / self.height * (c0.frustum_top - c0.frustum_bottom)
+        left, right_edge = (c0.frustum_center - half_w) / near, (c0.frustum_center + half_w) / near
+        bottom, top = c0.frustum_bottom / near, c0.frustum_top / near
+        geoms = [scene.geoms[i] for i in idx]
+        aabb = self.model.geom_aabb[[g.objid for g in geoms]]  # (n, 6): centre, half-sizes in the geom frame
+        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], np.float64)
+        local = aabb[:, None, :3] + signs[None] * aabb[:, None, 3:]  # (n, 8, 3) box corners
+        mats = np.array([np.asarray(g.mat, np.float64).reshape(3, 3) for g in geoms])
+        centers = np.array([np.asarray(g.pos, np.float64) for g in geoms])
+        world = np.einsum("nij,nkj->nki", mats, local) + centers[:, None]
+        v = world - pos
+        x, y, z = v @ right, v @ up, v @ fwd  # (n, 8) camera coordinates (z along the view)
+        margin = 0.01
+        outside = ((z < near - margin).all(axis=1)
+                   | ((x - right_edge * z) / math.hypot(1.0, right_edge) > margin).all(axis=1)
+                   | ((left * z - x) / math.hypot(1.0, left) > margin).all(axis=1)
+                   | ((y - top * z) / math.hypot(1.0, top) > margin).all(axis=1)
+                   | ((bottom * z - y) / math.hypot(1.0, bottom) > margin).all(axis=1))
+        for g, out in zip(geoms, outside, strict=True):
+            if out:
+                g.dataid = -1
 
     def pose(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         cam = data.camera(self.camera)
