@@ -96,3 +96,56 @@ def test_pushing_beyond_reach_respects_limits_and_fails_only_at_3cm() -> None:
     st = ik.stats
     assert st.fallbacks >= 5 and st.failures == 1
     assert (st.qp_iterations - 30 * st.rescues) / st.fallbacks <= 6
+
+
+def _random_targets(rng: np.random.Generator, n: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    from envs.rotations import ypr_to_matrix
+
+    return [(rng.uniform([-0.5, -0.3, 0.6], [0.0, 0.4, 1.3]), ypr_to_matrix(rng.uniform(-3.0, 3.0, 3)))
+            for _ in range(n)]
+
+
+def test_fast_qp_step_is_mink_solve_ik_bit_for_bit() -> None:
+    """``_QPStep.velocity`` returns exactly mink's ``solve_ik`` velocity: inside the limits, on them, posture
+    targets zero or not, reachable and unreachable targets."""
+    import mink
+
+    ik = ArmIK()
+    assert ik.fast_qp
+    rng = np.random.default_rng(0)
+    lo, hi = ik._q_lo, ik._q_hi
+    for i, (pos, rot) in enumerate(_random_targets(rng, 400)):
+        q = rng.uniform(lo, hi)
+        if i % 3 == 0:  # some joints exactly at a limit
+            k = rng.integers(0, len(q), 3)
+            q[k] = np.where(rng.random(3) < 0.5, lo[k], hi[k])
+        ik.set_qpos(q)
+        ik.task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rot), pos))
+        ik.posture.set_target(np.zeros(len(q)) if i % 2 else rng.uniform(lo, hi))
+        expected = mink.solve_ik(ik.configuration, [ik.task, ik.posture], 1.0, solver="daqp", damping=1e-4,
+                                 limits=ik.limits)
+        np.testing.assert_array_equal(ik._qp.velocity(ik.configuration), expected)
+        np.testing.assert_array_equal(ik._qp.velocity(ik.configuration, *ik._qp.frame_error(ik.configuration)),
+                                      expected)
+
+
+def test_fast_qp_solves_are_mink_solves_bit_for_bit() -> None:
+    """``solve_reset`` and the fallback of ``solve`` end where they end with mink's QP: same joints, residuals,
+    iteration counts and warm start."""
+    fast, slow = ArmIK(), ArmIK()
+    slow.fast_qp = False
+    rng = np.random.default_rng(1)
+    for i, (pos, rot) in enumerate(_random_targets(rng, 60)):
+        q0 = np.clip(_q0() + rng.normal(0.0, 0.3, len(_q0())), fast._q_lo, fast._q_hi) if i % 2 else _q0()
+        fast.set_qpos(q0)
+        slow.set_qpos(q0)
+        a, b = fast.solve_reset(pos, rot), slow.solve_reset(pos, rot)
+        np.testing.assert_array_equal(a.qpos, b.qpos)
+        assert (a.position_error, a.orientation_error, a.iterations) == (b.position_error, b.orientation_error,
+                                                                         b.iterations)
+        np.testing.assert_array_equal(fast.qpos, slow.qpos)
+        step = rng.normal(0.0, 0.02, 3)  # per-step solves, some of them falling back to the QP
+        a, b = fast.solve(pos + step, rot), slow.solve(pos + step, rot)
+        np.testing.assert_array_equal(a.qpos, b.qpos)
+        assert (a.fallback, a.iterations) == (b.fallback, b.iterations)
+    assert fast.stats.qp_iterations == slow.stats.qp_iterations > 0
