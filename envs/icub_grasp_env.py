@@ -53,6 +53,9 @@ class ICubGraspEnv(gym.Env):
     one_pass_render = True
     """The generators' depth image and object mask come from one render pass; False: a depth pass and a
     segmentation pass (the old path, the same arrays)."""
+    reuse_check_ik = True
+    """The reset IK to the 10 cm pre-grasp reuses the generator's reachability solve of that pose when it ran one
+    (``GraspScene.reset_ik``; the same result); False solves it again (the old path, for comparisons)."""
 
     def __init__(self, object: str = "004_sugar_box", grasp_generator: str = "true_pose", obs_mode: str = "state",
                  include_images: bool = False, render_mode: str | None = None, seed: int | None = None,
@@ -280,8 +283,11 @@ class ICubGraspEnv(gym.Env):
             log.debug("%s", exc)
             return False
         p10 = proposal.pregrasp_position(0.10)
-        self.ik.set_qpos(self._arm_q0)
-        res = self.ik.solve_reset(p10, proposal.rotation)
+        if self.reuse_check_ik:  # superquadric and vgn checked this very solve (same start and target)
+            res = scene.reset_ik(p10, proposal.rotation)
+        else:
+            self.ik.set_qpos(self._arm_q0)
+            res = self.ik.solve_reset(p10, proposal.rotation)
         if not res.success:
             return False
         self.proposal = proposal

@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 
 from envs.errors import GpaynError, InvalidChoiceError
-from envs.ik import ArmIK
+from envs.ik import ArmIK, IKResult
 from envs.objects import ObjectSpec
 
 PREGRASP_DISTANCE = 0.05
@@ -61,6 +61,23 @@ class GraspScene:
     rng: np.random.Generator
     render_depth: Callable[[], tuple[np.ndarray, np.ndarray]] | None = None
     """Returns (depth [m] HxW, object mask HxW) from the head camera; None when rendering is unavailable."""
+    reset_solutions: dict[tuple[bytes, bytes, bytes], IKResult] = field(default_factory=dict, repr=False)
+    """``reset_ik`` results by (start, position, rotation)."""
+
+    def reset_ik(self, position: np.ndarray, rotation: np.ndarray) -> IKResult:
+        """``ik.solve_reset(position, rotation)`` from ``arm_qpos``, leaving the IK warm start at the result (as
+        ``solve_reset`` does). Memoised: the solve is deterministic, so the env's reset IK to the chosen 10 cm
+        pre-grasp, the very solve the generator's reachability check of that pose ran, reuses its result."""
+        pos = np.asarray(position, dtype=np.float64)
+        rot = np.asarray(rotation, dtype=np.float64)
+        key = (np.asarray(self.arm_qpos, dtype=np.float64).tobytes(), pos.tobytes(), rot.tobytes())
+        result = self.reset_solutions.get(key)
+        if result is None:
+            self.ik.set_qpos(self.arm_qpos)
+            result = self.reset_solutions[key] = self.ik.solve_reset(pos, rot)
+        else:
+            self.ik.set_qpos(result.qpos)  # where the solve left the warm start
+        return result
 
 
 class GraspGenerator(Protocol):
@@ -90,8 +107,7 @@ def available_generators() -> tuple[str, ...]:
 def is_reachable(scene: GraspScene, position: np.ndarray, rotation: np.ndarray) -> bool:
     """Reset-mode IK check of a pose from the current arm configuration (restores the IK warm start after)."""
     saved = scene.ik.qpos
-    scene.ik.set_qpos(scene.arm_qpos)
-    result = scene.ik.solve_reset(position, rotation)
+    result = scene.reset_ik(position, rotation)
     scene.ik.set_qpos(saved)
     return result.success and result.orientation_error < np.deg2rad(30)
 
