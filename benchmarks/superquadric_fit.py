@@ -14,9 +14,10 @@ Times are CPU time of this process (``time.process_time``), which a busy shared 
 rotation matrix, semi-axes or exponents over all clouds.
 
 The reset breakdown wraps, without editing the env, the pieces of ``ICubGraspEnv._try_reset``: depth +
-segmentation render, point cloud, fit, candidate search (the IK reachability checks of ``first_reachable``), the
-reset IK (``solve_reset`` to the 10 cm pre-grasp), the 50-step minimum-jerk move and the 50-step approach (each step
-an IK solve and 5 physics steps); "other" is what is left (state reset, settling, bookkeeping).
+segmentation render (one pass, ``HeadCamera.depth_and_geom_mask``), point cloud, fit, candidate search (the IK
+reachability checks of ``first_reachable``), the reset IK (``solve_reset`` to the 10 cm pre-grasp: the result of the
+chosen candidate's check, see ``GraspScene.reset_ik``), the 50-step minimum-jerk move and the 50-step approach (each
+step an IK solve and 5 physics steps); "other" is what is left (state reset, settling, bookkeeping).
 
     MUJOCO_GL=egl OMP_NUM_THREADS=1 .venv/bin/python benchmarks/superquadric_fit.py
     MUJOCO_GL=egl .venv/bin/python benchmarks/superquadric_fit.py --objects 004_sugar_box --seeds 0,1,2 --resets 20
@@ -175,6 +176,17 @@ class ResetBreakdown:
             return out
 
         ik.solve_reset = timed_solve_reset
+        reset_ik = self._saved_reset_ik = GraspScene.reset_ik
+
+        def timed_reset_ik(scene, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202
+            if self.phase != "ik":  # a reachability check
+                return reset_ik(scene, *args, **kwargs)
+            self.phase = "reset IK"  # the env's own, reused from the checks (or solved: not timed twice)
+            out = self._timed("reset IK (solve_reset)", reset_ik, scene, *args, **kwargs)
+            self.phase = "minjerk"
+            return out
+
+        GraspScene.reset_ik = timed_reset_ik
         apply = env._apply
 
         def timed_apply(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
@@ -223,6 +235,7 @@ def reset_breakdown(obj: str, resets: int, jac: str) -> None:
         per_reset = breakdown.run(list(range(resets)))
     finally:
         env_module.mujoco = mujoco
+        GraspScene.reset_ik = breakdown._saved_reset_ik
         for name, fn in saved.items():
             setattr(sq, name, fn)
         env.close()
