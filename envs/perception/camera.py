@@ -245,9 +245,14 @@ def _metric_depth(raw: np.ndarray, model: mujoco.MjModel, *, orthographic: bool)
 def depth_to_points(depth: np.ndarray, mask: np.ndarray, cam_pos: np.ndarray, cam_rot: np.ndarray,
                     fovy_deg: float = C.CAMERA_FOVY_DEG) -> np.ndarray:
     """World-frame points (N, 3) of the masked pixels of a MuJoCo depth image."""
-    h, w = depth.shape
-    f, cx, cy = intrinsics(w, h, fovy_deg)
     rows, cols = np.nonzero(mask)
-    z = depth[rows, cols]
+    return pixels_to_points(rows, cols, depth[rows, cols], depth.shape, cam_pos, cam_rot, fovy_deg)
+
+
+def pixels_to_points(rows: np.ndarray, cols: np.ndarray, z: np.ndarray, shape: tuple[int, int],
+                     cam_pos: np.ndarray, cam_rot: np.ndarray, fovy_deg: float = C.CAMERA_FOVY_DEG) -> np.ndarray:
+    """World-frame points (N, 3) of the pixels (rows, cols) with depths z of a MuJoCo depth image of ``shape``."""
+    h, w = shape
+    f, cx, cy = intrinsics(w, h, fovy_deg)
     pts_cam = np.column_stack([(cols + 0.5 - cx) * z / f, -(rows + 0.5 - cy) * z / f, -z])
     return pts_cam @ cam_rot.T + cam_pos

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from envs.errors import GpaynError
-from envs.perception.camera import depth_to_points
+from envs.perception.camera import pixels_to_points
 
 
 class EmptyPointCloud(GpaynError):  # noqa: N818 - name mirrors NoGraspFound
@@ -26,14 +26,21 @@ def object_point_cloud(depth: np.ndarray, mask: np.ndarray, cam_pos: np.ndarray,
     ``noise_std`` [m] adds isotropic Gaussian noise to every point; ``max_points`` keeps a uniform random subset.
     Raises ``EmptyPointCloud`` when no pixel survives, so callers can resample the scene instead of fitting nothing.
     """
-    depth = np.asarray(depth, dtype=np.float64)
+    depth = np.asarray(depth)
     mask = np.asarray(mask, dtype=bool)
     if depth.shape != mask.shape:
         raise ValueError(f"depth {depth.shape} and mask {mask.shape} differ in shape")
-    valid = mask & np.isfinite(depth) & (depth > 0.0)
-    if not valid.any():
-        raise EmptyPointCloud(f"the object mask has no valid depth pixels ({int(mask.sum())} masked pixels)")
-    points = depth_to_points(depth, valid, np.asarray(cam_pos, dtype=np.float64), np.asarray(cam_rot, dtype=np.float64))
+    # Only the masked pixels are converted and tested (the object covers a few % of the image); the points and
+    # their order are those of depth_to_points on the float64 depth and the mask of valid pixels.
+    rows, cols = np.nonzero(mask)
+    z = depth[rows, cols].astype(np.float64)
+    valid = np.isfinite(z) & (z > 0.0)
+    if not valid.all():
+        rows, cols, z = rows[valid], cols[valid], z[valid]
+    if not len(z):
+        raise EmptyPointCloud(f"the object mask has no valid depth pixels ({len(valid)} masked pixels)")
+    points = pixels_to_points(rows, cols, z, depth.shape, np.asarray(cam_pos, dtype=np.float64),
+                              np.asarray(cam_rot, dtype=np.float64))
     if rng is None:
         rng = np.random.default_rng()
     if max_points is not None and len(points) > max_points:

@@ -166,3 +166,25 @@ def test_any_green_blue_is_the_plain_check() -> None:
             image[rng.integers(0, 12), rng.integers(0, 16), rng.integers(0, 3)] = rng.integers(1, 256)
         assert _any_green_blue(image) == bool(image[..., 1:].any())
         assert _any_green_blue(image[:, :15]) == bool(image[:, :15, 1:].any())  # the non-word-aligned path
+
+
+def test_point_cloud_equals_the_full_image_computation() -> None:
+    """``object_point_cloud`` converts and tests only the masked pixels: the same points (and random subsets) as
+    converting the whole depth image to float64 and masking its finite, positive pixels, as it did before."""
+    from envs.perception.camera import depth_to_points
+    from envs.perception.pointcloud import object_point_cloud
+
+    rng = np.random.default_rng(0)
+    depth = rng.uniform(0.2, 1.5, (48, 64)).astype(np.float32)
+    mask = rng.random((48, 64)) < 0.3
+    depth.flat[rng.choice(np.flatnonzero(mask), 30, replace=False)] = [np.nan] * 10 + [np.inf] * 10 + [0.0] * 10
+    cam_pos, cam_rot = np.array([0.1, -0.2, 1.3]), np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    full = depth.astype(np.float64)
+    valid = mask & np.isfinite(full) & (full > 0.0)
+    reference = depth_to_points(full, valid, cam_pos, cam_rot)
+    np.testing.assert_array_equal(object_point_cloud(depth, mask, cam_pos, cam_rot), reference)
+    sub = object_point_cloud(depth, mask, cam_pos, cam_rot, max_points=100, noise_std=0.01,
+                             rng=np.random.default_rng(1))
+    ref_rng = np.random.default_rng(1)
+    expected = reference[ref_rng.choice(len(reference), size=100, replace=False)]
+    np.testing.assert_array_equal(sub, expected + ref_rng.normal(0.0, 0.01, size=expected.shape))
