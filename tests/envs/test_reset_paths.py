@@ -143,8 +143,9 @@ def test_one_pass_depth_and_segmentation_equal_the_two_passes() -> None:
                 else:
                     d.qpos[env._ik_qadr] += rng.normal(0.0, 0.6, len(env._ik_qadr))
                     mujoco.mj_forward(m, d)
-                depth, seg = cam.depth(d), cam.segmentation(d)
+                depth, seg, rgb = cam.depth(d), cam.segmentation(d), cam.rgb(d)
                 depth1, seg1 = cam.depth_and_segmentation(d)
+                np.testing.assert_array_equal(cam.rgb(d), rgb)  # the skipped meshes are back in the next scene
                 depth2, mask2 = cam.depth_and_geom_mask(d, env._is_object_geom)
                 np.testing.assert_array_equal(depth1, depth)
                 np.testing.assert_array_equal(seg1, seg)
