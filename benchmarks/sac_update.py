@@ -10,7 +10,8 @@ Sizes (``--dims``):
 - ``cpu``: the CPU budget's sizes, obs 23, action 15, 2 x 256, batch 256, one thread unless ``--threads``.
 
 Our runners: ``ours`` is the reference update (fp32, eager: the "before"); ``ours_fast`` adds the update speed-ups
-(``--fast``, default ``matmul_precision="bf16"``: the "after"). ``ours_pre`` (skip with ``--no-pre-update-variant``; off by default at ``--dims cpu``)
+(``--fast``, default ``matmul_precision="bf16"``: the "after"). ``ours_pre`` (skip with
+``--no-pre-update-variant``; off by default at ``--dims cpu``)
 is the fp32 reference with ``actor_uses_updated_critic=False``. The last line is ``ratio X.XX``: ours_fast / SB3 on
 the first device.
 
