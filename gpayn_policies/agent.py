@@ -107,19 +107,21 @@ class SACAgent:
         return float(self.log_alpha.detach().exp())
 
     @torch.inference_mode()
-    def act(self, obs: Tensor, deterministic: bool = False) -> Tensor:
+    def act(self, obs: Tensor, deterministic: bool = False, *, actor: SquashedGaussianActor | None = None,
+            generator: torch.Generator | None = None) -> Tensor:
         """Action(s) in [-1, 1]^A for obs (D,) or (B, D): tanh(mu) if ``deterministic`` else a policy sample.
 
         The sample skips the log-prob (acting needs none), which halves the cost of a batch-1 call; it draws the same
-        noise from ``self.generator`` as ``actor.sample`` would.
+        noise from ``generator`` (default ``self.generator``) as ``actor.sample`` would. ``actor`` replaces
+        ``self.actor`` (the training loop acts with a copy while the learner thread updates the original).
         """
         obs = torch.as_tensor(obs, dtype=torch.float32, device=self.device)
         batched = obs.unsqueeze(0) if obs.ndim == 1 else obs
-        mu, log_std = self.actor(batched)
+        mu, log_std = (actor or self.actor)(batched)
         if deterministic:
             action = torch.tanh(mu)
         else:
-            eps = torch.randn(mu.shape, generator=self.generator, device=mu.device, dtype=mu.dtype)
+            eps = torch.randn(mu.shape, generator=generator or self.generator, device=mu.device, dtype=mu.dtype)
             action = torch.tanh(mu + log_std.exp() * eps)
         return action[0] if obs.ndim == 1 else action
 

@@ -39,6 +39,8 @@ class Run:
         self.buffer = self._new_buffer()
         self.demo_buffer: ReplayBuffer | None = None
         self.sample_rng = torch.Generator(self.device).manual_seed(cfg.seed)
+        self.act_rng = torch.Generator(self.device).manual_seed(cfg.seed + 2)
+        """Exploration noise of the training episodes (apart from the updates' RNG: they run in another thread)."""
         self.step = 0
         self.history: list[dict] = []
         self.dataset_info: dict = {}
@@ -57,11 +59,15 @@ class Run:
         elif self.method.demos == "agent_buffer":
             self.buffer.extend(demos)
 
-    # --- one gradient step ------------------------------------------------------------------------------------------
-    def update(self) -> dict:
+    # --- gradient steps --------------------------------------------------------------------------------------------
+    def sample(self) -> tuple[Batch, Batch | None]:
+        """One update's (batch, demo batch or None), drawn with the run's sampling RNG."""
         n_demo = self.method.demo_batch_size
         demo = self.demo_buffer.sample(n_demo, self.sample_rng) if n_demo else None
-        return self.agent.update(self.buffer.sample(self.cfg.sac.batch_size, self.sample_rng), demo)
+        return self.buffer.sample(self.cfg.sac.batch_size, self.sample_rng), demo
+
+    def update(self) -> dict:
+        return self.agent.update(*self.sample())
 
     # --- metrics ----------------------------------------------------------------------------------------------------
     def record(self, row: dict, title: str) -> None:
@@ -79,7 +85,7 @@ class Run:
         ckpt = self.out / "checkpoints" / f"{self.step:09d}"
         buf_mb = self.buffer.obs.element_size() * self.buffer.obs.numel() * 2 / 2**20
         extra = {"step": self.step, "history": self.history, "sample_rng": self.sample_rng.get_state().tolist(),
-                 "dataset": self.dataset_info}
+                 "act_rng": self.act_rng.get_state().tolist(), "dataset": self.dataset_info}
         if buf_mb <= self.cfg.save_buffer_max_mb:
             extra["buffer"] = self.buffer.state_tensors()
         save_pretrained(self.agent, ckpt, obs_mode=self.cfg.obs, obs_names=self.obs_names,
@@ -114,6 +120,7 @@ class Run:
         self.history = list(state["history"])
         self.dataset_info = dict(state.get("dataset") or {})
         self.sample_rng.set_state(torch.tensor(state["sample_rng"], dtype=torch.uint8))
+        self.act_rng.set_state(torch.tensor(state["act_rng"], dtype=torch.uint8))
         if state["buffer"]:
             self.buffer.load_state_tensors(state["buffer"])
         else:

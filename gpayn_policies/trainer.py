@@ -2,9 +2,11 @@
 
 1. threads, envs (``num_envs`` worker processes + ``eval_envs`` evaluation processes), the run (agent, buffers);
    the dataset's demonstrations go where the method wants them; the method's offline steps (AWAC) run;
-2. each step: act with the stochastic policy on all envs, send the actions to the env processes, run the updates
-   that are due *while the envs simulate*, then store the transitions (terminated and truncated apart; the true
-   final observation of an auto-reset episode; a diverged-simulation step is never stored);
+2. each step: act with the stochastic policy on all envs, send the actions to the env processes, hand the update
+   round that is due to the learner thread (``learner.py``: it runs while the envs simulate, and the envs are driven
+   by a copy of the actor refreshed when the next round starts), then store the transitions (terminated and
+   truncated apart; the true final observation of an auto-reset episode; a diverged-simulation step is never
+   stored);
 3. every ``eval_every`` steps: deterministic evaluation in parallel envs, a metrics line (JSONL + CSV), the
    learning-curve PNG and a checkpoint ``checkpoints/<step>/`` (``checkpoints/last`` points at the newest); the
    training episodes then restart from seeds derived from the step, exactly as a ``--resume`` from that checkpoint
@@ -12,8 +14,9 @@
    stay in the buffer, each bootstrapping from its real next state);
 4. NaN/inf losses stop with a clear message; the last good checkpoint stays.
 
-Overlap: the update at step t samples transitions up to t-1 (the one being simulated is stored after it), i.e.
-the same schedule as a sequential loop shifted by one env step; on 2 cores the learner and the envs run side by side.
+Overlap: the round due at step t samples transitions up to t-1 (the one being simulated is stored after it) and the
+acting policy lags the learner by at most one round (``train_freq`` steps); on 2 cores the learner and the envs run
+side by side. Both are deterministic, so runs (and resumed runs) repeat exactly.
 The same loop trains on any Box env (``cfg.env``, e.g. Pendulum-v1), which is how the SAC core is checked.
 """
 
@@ -35,6 +38,7 @@ from envs.make import vector_env
 from gpayn_policies.dataset_buffer import load_transitions
 from gpayn_policies.errors import NonFiniteLossError
 from gpayn_policies.evaluation import evaluate_policy
+from gpayn_policies.learner import BackgroundLearner
 from gpayn_policies.policy_obs import PolicyObservation
 from gpayn_policies.run import METRICS_CSV, METRICS_JSONL, Run
 from gpayn_policies.threads import configure_threads
@@ -189,6 +193,7 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
     next_eval = (run.step // cfg.eval_every + 1) * cfg.eval_every
     metrics: dict = {}
     ckpt = last
+    learner = BackgroundLearner(run.agent)
     try:
         while run.step < cfg.steps:
             # 2. act, simulate (while updating), store
@@ -196,7 +201,8 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
             if run.step < cfg.sac.learning_starts:
                 actions = np.random.default_rng(cfg.seed + run.step).uniform(-1, 1, (cfg.num_envs, action_dim))
             else:
-                actions = run.agent.act(torch.from_numpy(obs)).cpu().numpy()
+                actions = run.agent.act(torch.from_numpy(obs), actor=learner.acting_actor,
+                                        generator=run.act_rng).cpu().numpy()
             actions = actions.astype(np.float32)
             if on_step is not None:
                 on_step(actions)
@@ -204,9 +210,8 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
             tac = time.perf_counter()
             timing["act"] += tac - tic
             due = (run.step + cfg.num_envs) // every - run.step // every
-            if run.step >= cfg.sac.learning_starts and len(run.buffer) >= cfg.sac.batch_size:
-                for _ in range(due * n_updates):
-                    metrics = run.update()
+            if due and run.step >= cfg.sac.learning_starts and len(run.buffer) >= cfg.sac.batch_size:
+                learner.submit([run.sample() for _ in range(due * n_updates)])
             tic = time.perf_counter()
             timing["update"] += tic - tac
             raw, rewards, terms, truncs, infos = envs.step_wait()
@@ -236,6 +241,10 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
             # 3. evaluate, record, checkpoint
             if run.step >= next_eval or run.step >= cfg.steps:
                 tic = time.perf_counter()
+                learner.sync()  # evaluate and save the learner's current weights
+                timing["update_wait"] += time.perf_counter() - tic
+                metrics = learner.metrics
+                tic = time.perf_counter()
                 ev = evaluate_policy(run.agent, eval_envs, cfg.eval_episodes, eval_obs)
                 timing["eval"] += time.perf_counter() - tic
                 row = {"step": run.step, "updates": run.agent.num_updates, "success_rate": ev.success_rate,
@@ -258,6 +267,7 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
     except NonFiniteLossError as exc:
         raise NonFiniteLossError(exc.losses, exc.update) from None
     finally:
+        learner.close()
         bar.close()
         envs.close()
         eval_envs.close()
