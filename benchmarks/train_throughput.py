@@ -51,6 +51,7 @@ def run_ours(root: Path, out: Path, args: argparse.Namespace) -> tuple[dict, lis
     from gpayn_policies.trainer import train
 
     cfg = build_config(train_args(root, out, args.steps, args.eval_every, args.eval_episodes) + OURS_ONLY)
+    cfg.env_processes = True if args.env_processes else None
     actions: list[np.ndarray] = []
     t0 = time.perf_counter()
     train(cfg, on_step=actions.append)
@@ -116,6 +117,7 @@ def main() -> None:
     ap.add_argument("--demo-episodes", type=int, default=20)
     ap.add_argument("--dataset-root", type=Path, default=REPO / "datasets/local/bench_sugar")
     ap.add_argument("--baseline", type=Path, default=None, help="worktree of an older commit to run side by side")
+    ap.add_argument("--env-processes", action="store_true", help="step the training env in a worker process")
     args = ap.parse_args()
     ensure_dataset(args.dataset_root, args.demo_episodes)
     with tempfile.TemporaryDirectory() as tmp:
@@ -125,7 +127,8 @@ def main() -> None:
 
     t = {k.removeprefix("time_").removesuffix("_s"): v for k, v in row.items() if k.startswith("time_")}
     train_wall = row["wall_s"]
-    print(f"G-PAYN CPU budget, {args.steps} env steps, 1 env process + evaluation in {2} processes")
+    where = "a worker process" if args.env_processes else "the learner's process"
+    print(f"G-PAYN CPU budget, {args.steps} env steps, the env in {where}, evaluation in 2 processes")
     print(f"ours: {row['steps_per_s']:.0f} env steps/s over the whole run (incl. evaluation), "
           f"{args.steps / (train_wall - t.get('eval', 0.0)):.0f} without evaluation; {row['updates']} updates; "
           f"process wall {wall:.1f} s (incl. start-up)")

@@ -31,7 +31,7 @@ FLAGS = {  # flag -> (config key, type, help)
     "--device": ("device", str, "cpu or cuda (learner and, in vision mode, CLIP)"),
     "--threads": ("threads", int, "torch threads of the learner (default 1; printed at start)"),
     "--output": ("output", str, "run folder (metrics, learning curve, checkpoints)"),
-    "--num-envs": ("num_envs", int, "training env processes (default 1)"),
+    "--num-envs": ("num_envs", int, "training envs (default 1)"),
     "--budget": ("budget", str, "label on plots and cards: paper, cpu or custom"),
     "--max-episode-steps": ("max_episode_steps", int, "episode cap (paper 2000)"),
     "--reward": ("reward", str, "reward variant: paper (-1 on every non-success end, IK failure included; default) "

@@ -49,6 +49,10 @@ class TrainConfig:
     reward: str = "paper"
     """Reward variant: "paper" (-1 on every non-success end, IK failure included) or "reference" (the reference
     code: IK failure ends without a penalty)."""
+    env_processes: bool | None = None
+    """Run the training envs in worker processes (True) or step them in this process (False: no pipe traffic, but
+    they share the GIL with the learner thread). None: in this process for one env (measured 451-461 vs 413-417 env
+    steps/s at the CPU budget), one process per env otherwise."""
     eval_envs: int = 2
     """Evaluation episodes run in this many parallel env processes (1: in the training process)."""
     threads: int | None = None

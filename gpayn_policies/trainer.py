@@ -154,15 +154,18 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     (out / "train_config.json").write_text(json.dumps(cfg.to_dict(), indent=2))
 
-    envs = make_envs(cfg, cfg.num_envs, processes=True, autoreset=True)
+    processes = cfg.num_envs > 1 if cfg.env_processes is None else cfg.env_processes
+    envs = make_envs(cfg, cfg.num_envs, processes=processes, autoreset=True)
+    in_process = not hasattr(envs, "step_async")
     n_eval = max(1, min(cfg.eval_envs, cfg.eval_episodes))
     eval_envs = make_envs(cfg, n_eval, processes=n_eval > 1, autoreset=False)
     clip = clip_encoder(cfg)
     train_obs, eval_obs = policy_observation(cfg, clip), policy_observation(cfg, clip)
     obs_dim, action_dim, names = obs_layout(cfg, envs)
     run = Run(cfg, obs_dim, action_dim, names)
-    log.warning("%s: %s; torch threads %d (learner), %d env + %d eval processes", cfg.method, run.method.describe(),
-                threads, cfg.num_envs, n_eval if n_eval > 1 else 0)
+    log.warning("%s: %s; torch threads %d (learner thread), %d env%s (%s), %d eval processes", cfg.method,
+                run.method.describe(), threads, cfg.num_envs, "s" if cfg.num_envs > 1 else "",
+                "worker processes" if processes else "in this process", n_eval if n_eval > 1 else 0)
 
     # 1. demonstrations and offline steps (or the state of an interrupted run)
     resumed = cfg.resume and run.restore()
@@ -206,7 +209,8 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
             actions = actions.astype(np.float32)
             if on_step is not None:
                 on_step(actions)
-            envs.step_async(actions)
+            if not in_process:
+                envs.step_async(actions)
             tac = time.perf_counter()
             timing["act"] += tac - tic
             due = (run.step + cfg.num_envs) // every - run.step // every
@@ -214,7 +218,7 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
                 learner.submit([run.sample() for _ in range(due * n_updates)])
             tic = time.perf_counter()
             timing["update"] += tic - tac
-            raw, rewards, terms, truncs, infos = envs.step_wait()
+            raw, rewards, terms, truncs, infos = envs.step(actions) if in_process else envs.step_wait()
             tac = time.perf_counter()
             timing["env_wait"] += tac - tic
             done = terms | truncs
