@@ -129,11 +129,11 @@ def main() -> None:
     train_wall = row["wall_s"]
     where = "a worker process" if args.env_processes else "the learner's process"
     print(f"G-PAYN CPU budget, {args.steps} env steps, the env in {where}, evaluation in 2 processes")
-    print(f"ours: {row['steps_per_s']:.0f} env steps/s over the whole run (incl. evaluation), "
-          f"{args.steps / (train_wall - t.get('eval', 0.0)):.0f} without evaluation; {row['updates']} updates; "
+    print(f"ours: {row['steps_per_s']:.0f} env steps/s (the loop's own figure, earlier evaluations included), "
+          f"{args.steps / (train_wall - t.get('eval', 0.0)):.0f} without any evaluation; {row['updates']} updates; "
           f"process wall {wall:.1f} s (incl. start-up)")
     print("  loop time: " + ", ".join(f"{k} {v:.1f} s" for k, v in t.items())
-          + "  (update runs while the env process simulates; env_wait is what is left of the env step)")
+          + "  (update: handing rounds to the learner thread; env_wait: the env step as the loop sees it)")
     per_reset = rep["reset_s"] / max(rep["resets"], 1)
     print(f"replay without learning: {rep['steps']} steps in {rep['wall_s']:.1f} s = {rep['steps'] / rep['wall_s']:.0f}"
           f" steps/s; resets {rep['resets']} taking {rep['reset_s']:.1f} s ({per_reset:.3f}"
@@ -146,7 +146,7 @@ def main() -> None:
               f"{ik['failures']} failures; {ik['resets']} reset solves")
     if base is not None:
         brow, bwall = base
-        print(f"baseline {args.baseline}: {brow['steps_per_s']:.0f} env steps/s (incl. evaluation), process wall "
+        print(f"baseline {args.baseline}: {brow['steps_per_s']:.0f} env steps/s (its loop's figure), process wall "
               f"{bwall:.1f} s; speed-up {row['steps_per_s'] / brow['steps_per_s']:.2f}x")
     print(f"ratio {(train_wall - t.get('eval', 0.0)) / rep['wall_s']:.2f}")
 
