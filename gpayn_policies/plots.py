@@ -61,7 +61,8 @@ def comparison(results: dict, path: Path, title: str, ax: plt.Axes | None = None
     ax.set(xlabel="environment steps", ylabel="success rate (deterministic eval)", ylim=(-0.02, 1.05))
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    multi = any(len(m["seeds"]) > 1 for m in results["methods"].values())
+    ax.legend(fontsize=8, title="bands: 95 % t-interval across seeds" if multi else None, title_fontsize=8)
     if own:
         fig.tight_layout()
         fig.savefig(path, dpi=110)
