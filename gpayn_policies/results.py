@@ -51,6 +51,12 @@ def steps_to_reach(curve: dict, target: float) -> int | None:
     return None
 
 
+def _rate_interval(values: list[float]) -> tuple[float, float]:
+    """``t_interval`` clipped to [0, 1]: a success rate's mean cannot leave it."""
+    lo, hi = t_interval(values)
+    return max(0.0, lo), min(1.0, hi)
+
+
 def method_summary(seeds: dict[str, dict], demo_success: float) -> dict:
     curves = [c for c in seeds.values() if c["steps"]]
     if not curves:
@@ -61,8 +67,8 @@ def method_summary(seeds: dict[str, dict], demo_success: float) -> dict:
     reach = [steps_to_reach(c, demo_success) for c in curves]
     return {
         "seeds": len(curves), "env_steps": max(c["steps"][-1] for c in curves),
-        "final_success_mean": float(np.mean(final)), "final_success_ci95": t_interval(final),
-        f"last{LAST_K}_success_mean": float(np.mean(last_k)), f"last{LAST_K}_success_ci95": t_interval(last_k),
+        "final_success_mean": float(np.mean(final)), "final_success_ci95": _rate_interval(final),
+        f"last{LAST_K}_success_mean": float(np.mean(last_k)), f"last{LAST_K}_success_ci95": _rate_interval(last_k),
         "best_success_mean": float(np.mean([max(c["success"]) for c in curves])),
         "steps_to_demo_success": reach,
         "mean_length_success_last": float(np.mean(lengths)) if lengths else None,

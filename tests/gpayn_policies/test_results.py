@@ -30,9 +30,9 @@ def test_results_json_has_the_schema_and_the_statistics_across_seeds() -> None:
     assert s["final_success_mean"] == pytest.approx(0.8)
     assert s["last3_success_mean"] == pytest.approx((0.6 + 0.8 + 0.9 + 0.4 + 0.6 + 0.7) / 6)
     assert s["steps_to_demo_success"] == [30, 40]
-    lo, hi = s["final_success_ci95"]
-    # half width = t(0.975, 1 dof) * sd / sqrt(n)
+    lo, hi = t_interval([0.9, 0.7])  # half width = t(0.975, 1 dof) * sd / sqrt(n)
     assert lo < 0.8 < hi and hi - lo == pytest.approx(2 * 12.706 * math.sqrt(0.02) / math.sqrt(2), rel=1e-3)
+    assert s["final_success_ci95"] == (0.0, 1.0)  # a success rate's interval is clipped to [0, 1]
     assert r["methods"]["sac"]["summary"]["steps_to_demo_success"] == [None]
     json.dumps(r, allow_nan=False)  # strict JSON: no NaN anywhere
     table = results_table(r)
