@@ -12,16 +12,12 @@ for the env processes, so the two overlap on separate cores.
 from __future__ import annotations
 
 import copy
-import sys
 from concurrent.futures import Future, ThreadPoolExecutor
 
 import torch
 
 from gpayn_policies.agent import SACAgent
 from gpayn_policies.buffer import Batch
-
-SWITCH_INTERVAL_S = 2e-4
-"""GIL switch interval while the learner thread runs [s] (Python's default: 5e-3)."""
 
 
 class BackgroundLearner:
@@ -33,10 +29,6 @@ class BackgroundLearner:
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="gpayn-learner")
         self._pending: Future | None = None
         self.metrics: dict = {}
-        # The learner thread holds the GIL between its (GIL-free) kernels; with Python's default 5 ms switch interval
-        # the acting thread would wait up to that long for each small step. 0.2 ms keeps both moving.
-        self._switch_interval = sys.getswitchinterval()
-        sys.setswitchinterval(SWITCH_INTERVAL_S)
 
     def _round(self, batches: list[tuple[Batch, Batch | None]]) -> dict:
         metrics: dict = {}
@@ -63,4 +55,3 @@ class BackgroundLearner:
         if self._pending is not None:
             self._pending.cancel()
         self._pool.shutdown(wait=True)
-        sys.setswitchinterval(self._switch_interval)

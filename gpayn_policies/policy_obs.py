@@ -21,6 +21,7 @@ class PolicyObservation:
         self.spec = spec
         self.clip = clip_encoder
         self.flare = FlareStack() if clip_encoder is not None else None
+        self._last_flare: np.ndarray | None = None  # the Flare rows last returned (rows a masked reset keeps)
 
     def _flat(self, obs: dict[str, np.ndarray] | np.ndarray, flare: np.ndarray | None) -> np.ndarray:
         if self.spec is None:  # a plain Box env
@@ -39,9 +40,10 @@ class PolicyObservation:
         if self.flare is not None:
             emb = self._encode(list(obs["image"]))
             flare = self.flare.reset(emb, mask)
-            if mask is not None and self._last is not None:
-                flare = np.where(mask[:, None], flare, self._last)
-        return self._remember(self._flat(obs, flare), flare)
+            if mask is not None and self._last_flare is not None:
+                flare = np.where(mask[:, None], flare, self._last_flare)
+            self._last_flare = flare
+        return self._flat(obs, flare)
 
     def step(self, obs: dict[str, np.ndarray] | np.ndarray, done: np.ndarray,
              final_obs: list | None = None) -> tuple[np.ndarray, np.ndarray | None]:
@@ -59,20 +61,13 @@ class PolicyObservation:
             if len(done_rows):
                 final_flare = self.flare.peek(fin, done_rows)
             flare = self.flare.push(cur)
-            if len(done_rows):
-                mask = np.zeros(len(done), dtype=bool)
-                mask[done_rows] = True
-                flare = np.where(mask[:, None], self.flare.reset(cur, mask), flare)
-        next_flat = self._remember(self._flat(obs, flare), flare)
+            if len(done_rows):  # those rows start new episodes
+                flare = np.where(done[:, None], self.flare.reset(cur, done), flare)
+            self._last_flare = flare
+        next_flat = self._flat(obs, flare)
         if not len(done_rows):
             return next_flat, None
         if self.spec is None:
             return next_flat, np.stack([np.asarray(f, dtype=np.float32) for f in finals])
         stacked = {k: np.stack([f[k] for f in finals]) for k in self.spec.keys if k != "flare"}
         return next_flat, self._flat(stacked, final_flare)
-
-    _last: np.ndarray | None = None
-
-    def _remember(self, flat: np.ndarray, flare: np.ndarray | None) -> np.ndarray:
-        self._last = flare
-        return flat

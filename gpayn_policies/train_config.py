@@ -69,7 +69,8 @@ class TrainConfig:
         if isinstance(self.sac, dict):
             self.sac = methods.make_config(self.method, **self.sac)
         elif self.sac.method != self.method:
-            fields_ = {k: v for k, v in asdict(self.sac).items() if k in {f.name for f in _fields(method)}}
+            known = {f.name for f in fields(method.config_class)}
+            fields_ = {k: v for k, v in asdict(self.sac).items() if k in known}
             self.sac = methods.make_config(self.method, **fields_)
         if method.demos != "none" and not self.dataset and not self.dataset_root:
             raise PolicyConfigError(f"method {self.method!r} needs demonstrations: pass --dataset REPO_ID")
@@ -105,10 +106,6 @@ class TrainConfig:
         if unknown:
             raise PolicyConfigError(f"unknown config keys {unknown}; valid keys: {sorted(known)}")
         return cls(**data)
-
-
-def _fields(method: type[methods.Method]) -> tuple:
-    return fields(method.config_class)
 
 
 def load_config_file(path: str | Path) -> dict:
