@@ -133,7 +133,8 @@ def main() -> None:
           f"{args.steps / (train_wall - t.get('eval', 0.0)):.0f} without any evaluation; {row['updates']} updates; "
           f"process wall {wall:.1f} s (incl. start-up)")
     print("  loop time: " + ", ".join(f"{k} {v:.1f} s" for k, v in t.items())
-          + "  (update: handing rounds to the learner thread; env_wait: the env step as the loop sees it)")
+          + "\n  (update: sampling and handing rounds to the learner; env_wait: the env step as the loop sees it; "
+          "learner_busy: the learner computing, beside the loop)")
     per_reset = rep["reset_s"] / max(rep["resets"], 1)
     print(f"replay without learning: {rep['steps']} steps in {rep['wall_s']:.1f} s = {rep['steps'] / rep['wall_s']:.0f}"
           f" steps/s; resets {rep['resets']} taking {rep['reset_s']:.1f} s ({per_reset:.3f}"

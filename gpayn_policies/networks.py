@@ -15,6 +15,7 @@ weights it uses, and autograd casts their gradients back. On CPUs with AMX-BF16 
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Sequence
 from typing import NamedTuple
@@ -90,6 +91,17 @@ class MLP(nn.Sequential):
             else:
                 x = layer(x)
         return x
+
+
+def acting_copy(module: nn.Module) -> nn.Module:
+    """A frozen copy of ``module`` whose layers all compute in fp32: the loop acts on one observation per env, where
+    casting the weights to bf16 on every call costs more than the narrower matmul saves (0.12 vs 0.056 ms per act)."""
+    out = copy.deepcopy(module).requires_grad_(False)
+    for m in out.modules():
+        if isinstance(m, MLP):
+            m.layer_dtypes = [torch.float32] * len(m.layer_dtypes)
+            m.mixed_precision = False
+    return out
 
 
 class PolicySample(NamedTuple):

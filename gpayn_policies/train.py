@@ -29,6 +29,7 @@ FLAGS = {  # flag -> (config key, type, help)
     "--eval-envs": ("eval_envs", int, "parallel evaluation env processes (default 2)"),
     "--seed": ("seed", int, "seed of the networks, sampling and training episodes"),
     "--device": ("device", str, "cpu or cuda (learner and, in vision mode, CLIP)"),
+    "--learner": ("learner", str, "where update rounds run: process (default on CPU) or thread (default on CUDA)"),
     "--threads": ("threads", int, "torch threads of the learner (default 1; printed at start)"),
     "--output": ("output", str, "run folder (metrics, learning curve, checkpoints)"),
     "--num-envs": ("num_envs", int, "training envs (default 1)"),

@@ -53,6 +53,9 @@ class TrainConfig:
     """Run the training envs in worker processes (True) or step them in this process (False: no pipe traffic, but
     they share the GIL with the learner thread). None: in this process for one env (measured 451-461 vs 413-417 env
     steps/s at the CPU budget), one process per env otherwise."""
+    learner: str | None = None
+    """Where update rounds run while the envs step: "process" (a spawned learner process; the default on the CPU:
+    the env, acting and the update no longer share one GIL) or "thread" (the default on CUDA). See ``learner.py``."""
     eval_envs: int = 2
     """Evaluation episodes run in this many parallel env processes (1: in the training process)."""
     threads: int | None = None
@@ -77,6 +80,8 @@ class TrainConfig:
         for name in ("steps", "eval_every", "eval_episodes", "num_envs", "max_episode_steps", "eval_envs"):
             if getattr(self, name) < (0 if name == "eval_episodes" else 1):
                 raise PolicyConfigError(f"{name} must be positive, got {getattr(self, name)}")
+        if self.learner not in (None, "thread", "process"):
+            raise PolicyConfigError(f"learner must be thread or process, got {self.learner!r}")
         if self.threads is not None and self.threads < 1:
             raise PolicyConfigError(f"threads must be >= 1, got {self.threads}")
         if self.obs not in ("state", "vision"):

@@ -22,6 +22,7 @@ The same loop trains on any Box env (``cfg.env``, e.g. Pendulum-v1), which is ho
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import time
@@ -38,7 +39,7 @@ from envs.make import vector_env
 from gpayn_policies.dataset_buffer import load_transitions
 from gpayn_policies.errors import NonFiniteLossError
 from gpayn_policies.evaluation import evaluate_policy
-from gpayn_policies.learner import BackgroundLearner
+from gpayn_policies.learner import make_learner
 from gpayn_policies.policy_obs import PolicyObservation
 from gpayn_policies.run import METRICS_CSV, METRICS_JSONL, Run
 from gpayn_policies.threads import configure_threads
@@ -154,125 +155,127 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     (out / "train_config.json").write_text(json.dumps(cfg.to_dict(), indent=2))
 
-    processes = cfg.num_envs > 1 if cfg.env_processes is None else cfg.env_processes
-    envs = make_envs(cfg, cfg.num_envs, processes=processes, autoreset=True)
-    in_process = not hasattr(envs, "step_async")
-    n_eval = max(1, min(cfg.eval_envs, cfg.eval_episodes))
-    eval_envs = make_envs(cfg, n_eval, processes=n_eval > 1, autoreset=False)
-    clip = clip_encoder(cfg)
-    train_obs, eval_obs = policy_observation(cfg, clip), policy_observation(cfg, clip)
-    obs_dim, action_dim, names = obs_layout(cfg, envs)
-    run = Run(cfg, obs_dim, action_dim, names)
-    log.warning("%s: %s; torch threads %d (learner thread), %d env%s (%s), %d eval processes", cfg.method,
-                run.method.describe(), threads, cfg.num_envs, "s" if cfg.num_envs > 1 else "",
-                "worker processes" if processes else "in this process", n_eval if n_eval > 1 else 0)
+    with contextlib.ExitStack() as stack:  # closes the learner and the envs however the run ends
+        learner = make_learner(cfg.learner, cfg.sac, cfg.device, threads)  # a process starts now, beside the envs
+        stack.callback(learner.close)
+        processes = cfg.num_envs > 1 if cfg.env_processes is None else cfg.env_processes
+        envs = make_envs(cfg, cfg.num_envs, processes=processes, autoreset=True)
+        stack.callback(envs.close)
+        in_process = not hasattr(envs, "step_async")
+        n_eval = max(1, min(cfg.eval_envs, cfg.eval_episodes))
+        eval_envs = make_envs(cfg, n_eval, processes=n_eval > 1, autoreset=False)
+        stack.callback(eval_envs.close)
+        clip = clip_encoder(cfg)
+        train_obs, eval_obs = policy_observation(cfg, clip), policy_observation(cfg, clip)
+        obs_dim, action_dim, names = obs_layout(cfg, envs)
+        run = Run(cfg, obs_dim, action_dim, names)
 
-    # 1. demonstrations and offline steps (or the state of an interrupted run)
-    resumed = cfg.resume and run.restore()
-    if not resumed:
-        for stale in (METRICS_JSONL, METRICS_CSV):
-            (out / stale).unlink(missing_ok=True)
-        if run.method.uses_demos:
+        # 1. demonstrations and offline steps (or the state of an interrupted run)
+        resumed = cfg.resume and run.restore()
+        if not resumed:
+            for stale in (METRICS_JSONL, METRICS_CSV):
+                (out / stale).unlink(missing_ok=True)
+            if run.method.uses_demos:
+                load_demos(run)
+            for _ in tqdm(range(run.method.offline_steps), desc=f"{cfg.method} offline", unit="upd", dynamic_ncols=True,
+                          disable=not run.method.offline_steps):
+                run.update()
+        elif run.method.demos == "separate_buffer" or run.needs_demos:
             load_demos(run)
-        for _ in tqdm(range(run.method.offline_steps), desc=f"{cfg.method} offline", unit="upd", dynamic_ncols=True,
-                      disable=not run.method.offline_steps):
-            run.update()
-    elif run.method.demos == "separate_buffer" or run.needs_demos:
-        load_demos(run)
-    last = out / "checkpoints" / "last"
-    if resumed and run.step >= cfg.steps:
-        log.warning("%s already reached %d steps; nothing to train", out, run.step)
-        envs.close()
-        eval_envs.close()
-        return last.resolve()
+        last = out / "checkpoints" / "last"
+        if resumed and run.step >= cfg.steps:
+            log.warning("%s already reached %d steps; nothing to train", out, run.step)
+            return last.resolve()
 
-    every, n_updates = run.method.schedule
-    raw, _ = envs.reset(seed=_episode_seeds(cfg, run.step))
-    obs = train_obs.reset(raw)
-    bar = tqdm(total=cfg.steps, initial=run.step, unit="step", desc=cfg.method, dynamic_ncols=True)
-    episodes = successes = ik_fallbacks = 0
-    t0, steps0 = time.perf_counter(), run.step
-    timing = Counter()  # seconds per phase
-    next_eval = (run.step // cfg.eval_every + 1) * cfg.eval_every
-    metrics: dict = {}
-    ckpt = last
-    learner = BackgroundLearner(run.agent)
-    try:
-        while run.step < cfg.steps:
-            # 2. act, simulate (while updating), store
-            tic = time.perf_counter()
-            if run.step < cfg.sac.learning_starts:
-                actions = np.random.default_rng(cfg.seed + run.step).uniform(-1, 1, (cfg.num_envs, action_dim))
-            else:
-                actions = run.agent.act(torch.from_numpy(obs), actor=learner.acting_actor,
-                                        generator=run.act_rng).cpu().numpy()
-            actions = actions.astype(np.float32)
-            if on_step is not None:
-                on_step(actions)
-            if not in_process:
-                envs.step_async(actions)
-            tac = time.perf_counter()
-            timing["act"] += tac - tic
-            due = (run.step + cfg.num_envs) // every - run.step // every
-            if due and run.step >= cfg.sac.learning_starts and len(run.buffer) >= cfg.sac.batch_size:
-                learner.submit([run.sample() for _ in range(due * n_updates)])
-            tic = time.perf_counter()
-            timing["update"] += tic - tac
-            raw, rewards, terms, truncs, infos = envs.step(actions) if in_process else envs.step_wait()
-            tac = time.perf_counter()
-            timing["env_wait"] += tac - tic
-            done = terms | truncs
-            if "ik_fallback" in infos:
-                ik_fallbacks += int(np.sum(infos["ik_fallback"]))
-            next_obs, final = train_obs.step(raw, done, infos.get("final_obs") if done.any() else None)
-            real_next = next_obs.copy()
-            keep = np.ones(cfg.num_envs, dtype=bool)
-            if done.any():
-                real_next[done] = final
-                causes = _final_flags(infos, "cause", cfg.num_envs, "")
-                keep &= causes != "sim_unstable"  # MuJoCo reset the state: no transition to learn from
-                episodes += int(done.sum())
-                successes += int((_final_flags(infos, "is_success", cfg.num_envs, False) & done).sum())
-            run.buffer.add_batch(obs[keep], actions[keep], rewards[keep].astype(np.float32), real_next[keep],
-                                 terms[keep], truncs[keep])
-            obs = next_obs
-            run.step += cfg.num_envs
-            timing["store"] += time.perf_counter() - tac
-            bar.update(cfg.num_envs)
-            sps = (run.step - steps0) / max(time.perf_counter() - t0, 1e-9)
-            bar.set_postfix(sps=f"{sps:.0f}", eps=episodes, success=f"{successes}/{episodes}", refresh=False)
+        every, n_updates = run.method.schedule
+        raw, _ = envs.reset(seed=_episode_seeds(cfg, run.step))
+        obs = train_obs.reset(raw)
+        bar = tqdm(total=cfg.steps, initial=run.step, unit="step", desc=cfg.method, dynamic_ncols=True)
+        episodes = successes = ik_fallbacks = 0
+        t0, steps0 = time.perf_counter(), run.step
+        timing = Counter()  # seconds per phase
+        next_eval = (run.step // cfg.eval_every + 1) * cfg.eval_every
+        metrics: dict = {}
+        ckpt = last
+        learner.attach(run.agent)
+        log.warning("%s: %s; learner %s with %d torch thread%s, %d env%s (%s), %d eval processes", cfg.method,
+                    run.method.describe(), learner.where, threads, "s" if threads > 1 else "", cfg.num_envs,
+                    "s" if cfg.num_envs > 1 else "", "worker processes" if processes else "in the loop's process",
+                    n_eval if n_eval > 1 else 0)
+        try:
+            while run.step < cfg.steps:
+                # 2. act, simulate (while updating), store
+                tic = time.perf_counter()
+                if run.step < cfg.sac.learning_starts:
+                    actions = np.random.default_rng(cfg.seed + run.step).uniform(-1, 1, (cfg.num_envs, action_dim))
+                else:
+                    actions = run.agent.act(torch.from_numpy(obs), actor=learner.acting_actor,
+                                            generator=run.act_rng).cpu().numpy()
+                actions = actions.astype(np.float32)
+                if on_step is not None:
+                    on_step(actions)
+                if not in_process:
+                    envs.step_async(actions)
+                tac = time.perf_counter()
+                timing["act"] += tac - tic
+                due = (run.step + cfg.num_envs) // every - run.step // every
+                if due and run.step >= cfg.sac.learning_starts and len(run.buffer) >= cfg.sac.batch_size:
+                    learner.submit([run.sample() for _ in range(due * n_updates)])
+                tic = time.perf_counter()
+                timing["update"] += tic - tac
+                raw, rewards, terms, truncs, infos = envs.step(actions) if in_process else envs.step_wait()
+                tac = time.perf_counter()
+                timing["env_wait"] += tac - tic
+                done = terms | truncs
+                if "ik_fallback" in infos:
+                    ik_fallbacks += int(np.sum(infos["ik_fallback"]))
+                next_obs, final = train_obs.step(raw, done, infos.get("final_obs") if done.any() else None)
+                real_next = next_obs
+                keep = np.ones(cfg.num_envs, dtype=bool)
+                if done.any():
+                    real_next = next_obs.copy()
+                    real_next[done] = final
+                    causes = _final_flags(infos, "cause", cfg.num_envs, "")
+                    keep &= causes != "sim_unstable"  # MuJoCo reset the state: no transition to learn from
+                    episodes += int(done.sum())
+                    successes += int((_final_flags(infos, "is_success", cfg.num_envs, False) & done).sum())
+                rows = (obs, actions, rewards.astype(np.float32), real_next, terms, truncs)
+                run.buffer.add_batch(*(rows if keep.all() else (x[keep] for x in rows)))
+                obs = next_obs
+                run.step += cfg.num_envs
+                timing["store"] += time.perf_counter() - tac
+                bar.update(cfg.num_envs)
+                sps = (run.step - steps0) / max(time.perf_counter() - t0, 1e-9)
+                bar.set_postfix(sps=f"{sps:.0f}", eps=episodes, success=f"{successes}/{episodes}", refresh=False)
 
-            # 3. evaluate, record, checkpoint
-            if run.step >= next_eval or run.step >= cfg.steps:
-                tic = time.perf_counter()
-                learner.sync()  # evaluate and save the learner's current weights
-                timing["update_wait"] += time.perf_counter() - tic
-                metrics = learner.metrics
-                tic = time.perf_counter()
-                ev = evaluate_policy(run.agent, eval_envs, cfg.eval_episodes, eval_obs)
-                timing["eval"] += time.perf_counter() - tic
-                row = {"step": run.step, "updates": run.agent.num_updates, "success_rate": ev.success_rate,
-                       "ci_low": ev.ci_low, "ci_high": ev.ci_high, "mean_length": ev.mean_length,
-                       "mean_steps_to_success": ev.mean_steps_to_success, "eval_return": ev.mean_return,
-                       "train_episodes": episodes, "train_success": successes / max(episodes, 1),
-                       "eval_causes": _causes(ev.outcomes), "steps_per_s": sps,
-                       "ik_fallback_rate": ik_fallbacks / max(run.step - steps0, 1),
-                       "wall_s": time.perf_counter() - t0, "alpha": run.agent.alpha,
-                       **{f"time_{k}_s": v for k, v in timing.items()},
-                       **{k: float(v) for k, v in dict(metrics).items()}}
-                run.record(row, _title(cfg))
-                bar.write(f"step {run.step}: eval success {ev.success_rate:.2f} [{ev.ci_low:.2f}, {ev.ci_high:.2f}]"
-                          f" over {ev.episodes}, mean length {ev.mean_length:.0f}, {sps:.0f} steps/s")
-                ckpt = run.save(ev.to_dict())
-                next_eval += cfg.eval_every
-                if run.step < cfg.steps:  # restart the episodes from seeds, as a resume from this checkpoint does
-                    raw, _ = envs.reset(seed=_episode_seeds(cfg, run.step))
-                    obs = train_obs.reset(raw)
-    except NonFiniteLossError as exc:
-        raise NonFiniteLossError(exc.losses, exc.update) from None
-    finally:
-        learner.close()
-        bar.close()
-        envs.close()
-        eval_envs.close()
-    return ckpt
+                # 3. evaluate, record, checkpoint
+                if run.step >= next_eval or run.step >= cfg.steps:
+                    tic = time.perf_counter()
+                    learner.sync(full=True)  # evaluate and save the learner's current state
+                    timing["update_wait"] += time.perf_counter() - tic
+                    metrics = learner.metrics
+                    tic = time.perf_counter()
+                    ev = evaluate_policy(run.agent, eval_envs, cfg.eval_episodes, eval_obs)
+                    timing["eval"] += time.perf_counter() - tic
+                    row = {"step": run.step, "updates": run.agent.num_updates, "success_rate": ev.success_rate,
+                           "ci_low": ev.ci_low, "ci_high": ev.ci_high, "mean_length": ev.mean_length,
+                           "mean_steps_to_success": ev.mean_steps_to_success, "eval_return": ev.mean_return,
+                           "train_episodes": episodes, "train_success": successes / max(episodes, 1),
+                           "eval_causes": _causes(ev.outcomes), "steps_per_s": sps,
+                           "ik_fallback_rate": ik_fallbacks / max(run.step - steps0, 1),
+                           "wall_s": time.perf_counter() - t0, "alpha": run.agent.alpha,
+                           **{f"time_{k}_s": v for k, v in timing.items()}, "time_learner_busy_s": learner.busy_s,
+                           **{k: float(v) for k, v in dict(metrics).items()}}
+                    run.record(row, _title(cfg))
+                    bar.write(f"step {run.step}: eval success {ev.success_rate:.2f} [{ev.ci_low:.2f}, {ev.ci_high:.2f}]"
+                              f" over {ev.episodes}, mean length {ev.mean_length:.0f}, {sps:.0f} steps/s")
+                    ckpt = run.save(ev.to_dict())
+                    next_eval += cfg.eval_every
+                    if run.step < cfg.steps:  # restart the episodes from seeds, as a resume from this checkpoint does
+                        raw, _ = envs.reset(seed=_episode_seeds(cfg, run.step))
+                        obs = train_obs.reset(raw)
+        except NonFiniteLossError as exc:
+            raise NonFiniteLossError(exc.losses, exc.update) from None
+        finally:
+            bar.close()
+        return ckpt
