@@ -89,7 +89,8 @@ class SACAgent:
             matmul_dtype=matmul_dtype,
         ).to(self.device)
         self.critic = TwinCritic(
-            obs_dim, action_dim, cfg.hidden_sizes, cfg.n_critics, generator=init_rng, matmul_dtype=matmul_dtype
+            obs_dim, action_dim, cfg.hidden_sizes, cfg.n_critics, generator=init_rng, matmul_dtype=matmul_dtype,
+            layer_norm=cfg.critic_layer_norm,
         ).to(self.device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
 

@@ -56,6 +56,9 @@ class SACConfig:
     """Hidden layer widths of the actor and of each critic (ReLU MLPs)."""
     n_critics: int = 2
     """Number of Q-functions in the critic ensemble; targets and the actor use their minimum."""
+    critic_layer_norm: bool = False
+    """LayerNorm after every hidden layer of the critics (before the ReLU), as RLPD: it bounds how far Q-values can
+    extrapolate to actions the data never took. The paper's critics have none."""
     log_std_min: float = -20.0
     """Lower clamp of the actor's log standard deviation."""
     log_std_max: float = 2.0
@@ -73,6 +76,8 @@ class SACConfig:
     """Tune alpha towards ``target_entropy``; False keeps ``initial_alpha`` fixed."""
     target_entropy: float | None = -15.0
     """Target policy entropy [nats] for alpha tuning; None means -action_dim."""
+    backup_entropy: bool = True
+    """Include -alpha * log pi(a'|s') in the TD target (SAC); False backs up Q-values only (RLPD on sparse tasks)."""
 
     # --- data collection ------------------------------------------------------------------------------------------
     buffer_size: int = 1_000_000

@@ -61,15 +61,23 @@ def ensure_dataset(obj: str, generator: str, episodes: int, workers: int, seed: 
 
 
 def train_config(budget: dict, method: str, obj: str, generator: str, seed: int, budget_name: str, run: Path,
-                 data_root: Path) -> dict:
-    """The training config of one method in one budget: the budget's ``train`` section, its shared ``sac`` options
-    and the method's own overrides (``methods: {awac: {...}}``)."""
+                 data_root: Path, variant: dict | None = None) -> dict:
+    """The training config of one method in one budget: the budget's ``train`` section, its shared ``sac`` options,
+    the method's own overrides (``methods: {awac: {...}}``) and, last, a ``--variant``'s fields (a ``TrainConfig``
+    field, e.g. ``reward``, goes to the top level; any other to the method's config)."""
+    from dataclasses import fields
+
     from gpayn_policies.methods import get as get_method
+    from gpayn_policies.train_config import TrainConfig
 
     train = dict(budget["train"])
     per_method = train.pop("methods", {}) or {}
+    top = {f.name for f in fields(TrainConfig)} - {"sac", "method"}
+    variant = variant or {}
     cfg = {**train, "method": method, "object": obj, "generator": generator, "seed": seed, "budget": budget_name,
-           "output": str(run), "sac": {**train.get("sac", {}), **per_method.get(method, {})}}
+           "output": str(run), "sac": {**train.get("sac", {}), **per_method.get(method, {}),
+                                      **{k: v for k, v in variant.items() if k not in top}},
+           **{k: v for k, v in variant.items() if k in top}}
     if get_method(method).demos != "none":
         cfg.update(dataset=f"local/{obj}__{generator}", dataset_root=str(data_root))
     return cfg
@@ -78,6 +86,21 @@ def train_config(budget: dict, method: str, obj: str, generator: str, seed: int,
 def _read_history(run: Path) -> list[dict]:
     path = run / "metrics.jsonl"
     return [json.loads(x) for x in path.read_text().splitlines()] if path.is_file() else []
+
+
+def parse_variant(text: str) -> tuple[str, str, dict]:
+    """``LABEL=METHOD:key=value,key=value`` -> (label, method, fields); values are read as YAML (1e-3, true, ...)."""
+    label, sep, rest = text.partition("=")
+    method, _, spec = rest.partition(":")
+    if not sep or not label or not method or "/" in label:
+        raise GpaynError(f"--variant must look like LABEL=METHOD:key=value,key=value, got {text!r}")
+    fields = {}
+    for item in filter(None, spec.split(",")):
+        key, eq, value = item.partition("=")
+        if not eq or not key:
+            raise GpaynError(f"--variant field {item!r} must be key=value (in {text!r})")
+        fields[key.strip()] = yaml.safe_load(value)
+    return label, method, fields
 
 
 def _seeds(text: str) -> list[int]:
@@ -95,6 +118,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--object", default="004_sugar_box", help="YCB object (a configs/experiments/ pair)")
     ap.add_argument("--generator", default="superquadric", help="grasp generator: superquadric or vgn")
     ap.add_argument("--methods", default="gpayn,sac,oerld,awac", help="comma-separated registered methods")
+    ap.add_argument("--variant", action="append", default=[], metavar="LABEL=METHOD:key=value,...",
+                    help="also run METHOD with these config fields, shown as LABEL (repeatable; for ablations), e.g. "
+                         "gpayn_ln=gpayn:critic_layer_norm=true")
     ap.add_argument("--budget", default="cpu", help="cpu (reduced, 2 CPU cores) or paper (one GPU)")
     ap.add_argument("--seeds", default=None, help="comma-separated training seeds, e.g. 0,1,2 (default: the config's)")
     ap.add_argument("--out", type=Path, default=None,
@@ -110,9 +136,14 @@ def main(argv: list[str] | None = None) -> int:
         from gpayn_policies.methods import available
 
         methods = [m for m in a.methods.split(",") if m]
-        bad = sorted(set(methods) - set(available()))
+        variants = {label: (method, fields) for label, method, fields in map(parse_variant, a.variant)}
+        bad = sorted((set(methods) | {m for m, _ in variants.values()}) - set(available()))
         if bad:
             raise GpaynError(f"unknown methods {bad}; valid choices: {', '.join(available())}")
+        clash = sorted(set(variants) & set(available()))
+        if clash:
+            raise GpaynError(f"--variant labels {clash} are method names; pick other labels")
+        methods += [v for v in variants if v not in methods]
         seeds = _seeds(a.seeds) if a.seeds is not None else [int(exp.get("seed", 0))]
         for flag in ("steps", "eval_every", "eval_episodes", "demo_episodes", "parallel"):
             if getattr(a, flag) is not None and getattr(a, flag) < 1:
@@ -140,9 +171,10 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [(m, s) for s in seeds for m in methods]
 
     def run_one(job: tuple[str, int]) -> int:
-        method, seed = job
-        run = out / "runs" / method / f"seed{seed}"
-        cfg = train_config(b, method, a.object, a.generator, seed, a.budget, run, data_root)
+        label, seed = job
+        method, fields = variants.get(label, (label, {}))
+        run = out / "runs" / label / f"seed{seed}"
+        cfg = train_config(b, method, a.object, a.generator, seed, a.budget, run, data_root, fields)
         run.mkdir(parents=True, exist_ok=True)
         cfg_path = run / "experiment_train.yaml"
         cfg_path.write_text(yaml.safe_dump(cfg))
@@ -151,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
             cmd.append("--resume")
         with (run / "train.log").open("a") as log:
             code = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT).returncode
-        print(f"  {method} seed {seed}: exit {code} ({(time.time() - t0) / 60:.1f} min)", flush=True)
+        print(f"  {label} seed {seed}: exit {code} ({(time.time() - t0) / 60:.1f} min)", flush=True)
         return code
 
     print(f"{len(jobs)} runs ({', '.join(methods)} x seeds {seeds}), {a.parallel or b.get('parallel_methods', 1)} "

@@ -196,6 +196,7 @@ class TwinCritic(nn.Module):
         n_critics: int = 2,
         generator: torch.Generator | None = None,
         matmul_dtype: torch.dtype = torch.float32,
+        layer_norm: bool = False,
     ) -> None:
         super().__init__()
         sizes = [*hidden_sizes, 1]
@@ -218,6 +219,10 @@ class TwinCritic(nn.Module):
             init_fan_in_uniform_(b, layer_in, generator)
             self.weights.append(w)
             self.biases.append(b)
+        self.layer_norm = layer_norm
+        if layer_norm:  # per member affine parameters of each hidden layer's LayerNorm
+            self.norm_scales = nn.ParameterList(nn.Parameter(torch.ones(n_critics, 1, h)) for h in hidden_sizes)
+            self.norm_shifts = nn.ParameterList(nn.Parameter(torch.zeros(n_critics, 1, h)) for h in hidden_sizes)
 
     def forward(self, obs: Tensor, action: Tensor, *, detach_params: bool = False) -> Tensor:
         """Q-values of every member, shape (n_critics, *action.shape[:-1]).
@@ -252,7 +257,11 @@ class TwinCritic(nn.Module):
         dt = h.dtype
         flat_action = action.reshape(1, n_sets * batch, action.shape[-1]).expand(n, -1, -1)
         h = torch.baddbmm(h, flat_action.to(dt), param(self.in_action).to(dt))
-        for w, b, dt in zip(self.weights, self.biases, self.layer_dtypes, strict=True):
+        for i, (w, b, dt) in enumerate(zip(self.weights, self.biases, self.layer_dtypes, strict=True)):
+            if self.layer_norm:
+                normed = F.layer_norm(h, h.shape[-1:])
+                h = torch.addcmul(param(self.norm_shifts[i]).to(normed.dtype), normed,
+                                  param(self.norm_scales[i]).to(normed.dtype))
             # relu in place: baddbmm's backward does not need its output
             h = torch.baddbmm(param(b).to(dt), h.relu_().to(dt), param(w).to(dt))
         return h.view(n, *lead)

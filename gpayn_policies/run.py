@@ -64,7 +64,7 @@ class Run:
         """One update's (batch, demo batch or None), drawn with the run's sampling RNG."""
         n_demo = self.method.demo_batch_size
         demo = self.demo_buffer.sample(n_demo, self.sample_rng) if n_demo else None
-        return self.buffer.sample(self.cfg.sac.batch_size, self.sample_rng), demo
+        return self.buffer.sample(self.method.online_batch_size, self.sample_rng), demo
 
     def update(self) -> dict:
         return self.agent.update(*self.sample())

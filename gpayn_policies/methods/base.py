@@ -57,6 +57,11 @@ class Method:
         return 0
 
     @property
+    def online_batch_size(self) -> int:
+        """Rows sampled from the agent's replay buffer per update."""
+        return self.cfg.batch_size
+
+    @property
     def offline_steps(self) -> int:
         """Gradient steps on the demonstrations alone before online training."""
         return 0

@@ -76,8 +76,8 @@ class SAC(Method):
         with agent.no_grad():
             next_policy = agent.actor.sample(batch.next_obs, agent.generator)
             next_q = agent.critic_target(batch.next_obs, next_policy.action)
-            target = critic_target(batch.reward, batch.terminated, next_q, next_policy.log_prob, alpha,
-                                   self.cfg.gamma)
+            target = critic_target(batch.reward, batch.terminated, next_q, next_policy.log_prob,
+                                   alpha if self.cfg.backup_entropy else 0.0, self.cfg.gamma)
         loss_q, q_data, q_pi = agent.critic_update(batch, target, policy.action, critic_loss)
         loss_pi, extra = self.actor_objective(policy, q_data, q_pi, alpha, batch, n_demo)
         agent.actor_update(loss_pi, loss_q)

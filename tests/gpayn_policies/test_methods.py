@@ -36,6 +36,28 @@ def test_each_method_states_its_demos_schedule_and_paper_defaults() -> None:
     assert m["gpayn"].describe() == "1 gradient step every 10 env steps"
 
 
+def test_rlpd_splits_each_batch_between_demos_and_online_rows() -> None:
+    m = methods.for_config(methods.make_config("rlpd"))
+    assert m.demos == "separate_buffer" and m.schedule == (1, 1)
+    assert (m.demo_batch_size, m.online_batch_size) == (128, 128)
+    assert m.cfg.critic_layer_norm and not m.cfg.backup_entropy and m.cfg.target_entropy == -7.5
+    agent = SACAgent(OBS_DIM, ACTION_DIM, methods.make_config("rlpd", hidden_sizes=(16, 16), batch_size=8))
+    assert agent.critic.layer_norm
+    metrics = agent.update(make_batch(4), make_batch(4, seed=1))
+    assert torch.isfinite(torch.stack(list(metrics.tensors().values()))).all()
+    with pytest.raises(PolicyConfigError, match="demo_ratio"):
+        methods.make_config("rlpd", demo_ratio=1.0)
+
+
+def test_without_entropy_backup_the_target_is_reward_plus_discounted_min_q() -> None:
+    from gpayn_policies.methods.sac import critic_target
+
+    next_q = torch.tensor([[1.0, 2.0], [3.0, 0.5]])
+    target = critic_target(torch.tensor([0.5, 1.0]), torch.tensor([False, True]), next_q,
+                           torch.tensor([-3.0, -3.0]), 0.0, 0.9)
+    torch.testing.assert_close(target, torch.tensor([0.5 + 0.9 * 1.0, 1.0]))
+
+
 def test_make_config_refuses_another_methods_fields() -> None:
     with pytest.raises(PolicyConfigError, match=r"unknown gpayn config keys \['lam'\]"):
         methods.make_config("gpayn", lam=1.0)

@@ -31,6 +31,26 @@ def test_twin_critic_equals_independent_mlps_on_concatenated_input() -> None:
         torch.testing.assert_close(q[i], _member_mlp(critic, i, obs, action))
 
 
+def test_layer_norm_critic_equals_mlps_with_layer_norm_before_each_relu() -> None:
+    torch.manual_seed(0)
+    critic = TwinCritic(OBS_DIM, ACTION_DIM, (16, 8), n_critics=2, layer_norm=True)
+    with torch.no_grad():
+        for p in (*critic.norm_scales, *critic.norm_shifts):
+            p.uniform_(0.5, 1.5)
+    obs, action = torch.randn(5, OBS_DIM) * 10, torch.rand(5, ACTION_DIM) * 2 - 1
+    q = critic(obs, action)
+    for i in range(2):
+        w1 = torch.cat([critic.in_obs[i], critic.in_action[i]])
+        h = torch.cat([obs, action], -1) @ w1 + critic.in_bias[i, 0]
+        for j, (w, b) in enumerate(zip(critic.weights, critic.biases, strict=True)):
+            h = F.layer_norm(h, (h.shape[-1],), critic.norm_scales[j][i, 0], critic.norm_shifts[j][i, 0])
+            h = F.relu(h) @ w[i] + b[i, 0]
+        torch.testing.assert_close(q[i], h[:, 0])
+    plain = TwinCritic(OBS_DIM, ACTION_DIM, (16, 8), n_critics=2)
+    assert set(critic.state_dict()) - set(plain.state_dict()) == {
+        "norm_scales.0", "norm_scales.1", "norm_shifts.0", "norm_shifts.1"}
+
+
 def test_twin_critic_scores_several_action_sets_like_separate_calls() -> None:
     critic = TwinCritic(OBS_DIM, ACTION_DIM, (16,), generator=torch.Generator().manual_seed(1))
     obs = torch.randn(4, OBS_DIM)
