@@ -25,10 +25,11 @@ def main(argv: list[str] | None = None) -> int:
     from envs.errors import GpaynError
 
     ap = argparse.ArgumentParser(prog="python -m envs.grasp_demo", description=__doc__.splitlines()[0])
-    ap.add_argument("--object", default="004_sugar_box")
-    ap.add_argument("--generator", default="true_pose")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--out", type=Path, default=Path("outputs/grasp_demo"))
+    ap.add_argument("--object", default="004_sugar_box", help="YCB object (default 004_sugar_box)")
+    ap.add_argument("--generator", default="true_pose", help="grasp generator: true_pose (default), superquadric, vgn")
+    ap.add_argument("--seed", type=int, default=0, help="episode seed (object pose)")
+    ap.add_argument("--out", type=Path, default=Path("outputs/grasp_demo"),
+                    help="folder for the PNG frames and summary")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:

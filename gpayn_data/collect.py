@@ -86,7 +86,8 @@ def parse_args(argv: list[str] | None) -> CollectConfig:
     ap.add_argument("--object", default="004_sugar_box", help="object name(s), comma separated")
     ap.add_argument("--generator", default="superquadric", help="grasp generator (superquadric, vgn, true_pose)")
     ap.add_argument("--episodes", type=int, default=20, help="target number of episodes (default 20)")
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seed", type=int, default=0,
+                    help="seed of the first episode; episode k uses seed + k (default 0)")
     ap.add_argument("--workers", type=int, default=1, help="parallel env processes")
     ap.add_argument("--images", action="store_true", help="store head-camera video")
     ap.add_argument("--clip", action="store_true", help="store CLIP embeddings of the head camera")
@@ -94,7 +95,7 @@ def parse_args(argv: list[str] | None) -> CollectConfig:
     ap.add_argument("--checkpoint-every", type=int, default=20, help="episodes between finalizations")
     ap.add_argument("--max-episode-steps", type=int, default=2000,
                     help="episode cap (paper 2000); lower caps truncate the demos, e.g. for tiny test datasets")
-    ap.add_argument("-v", "--verbose", action="store_true")
+    ap.add_argument("-v", "--verbose", action="store_true", help="log every episode and the LeRobot writer's messages")
     a = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO if a.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")

@@ -857,14 +857,14 @@ def _parser() -> argparse.ArgumentParser:
     common = _ArgumentParser(add_help=False)
     common.add_argument("-v", "--verbose", action="count", default=0, help="log progress (-vv: debug, tracebacks)")
     common.add_argument("--hub", default=None, help=f"hub directory (default ${ENV_HUB} or ~/.cache/gpayn/hub)")
-    sub = ap.add_subparsers(dest="command", required=True)
+    sub = ap.add_subparsers(dest="command", required=True, help="what to do")
 
     p = sub.add_parser("push", parents=[common], help="snapshot a folder as a new immutable revision")
-    p.add_argument("local_dir", type=Path)
+    p.add_argument("local_dir", type=Path, help="folder to snapshot (a dataset root or a checkpoint folder)")
     p.add_argument("repo_id", help="namespace/name (namespace/name@REV is the same as --revision REV)")
-    p.add_argument("--type", choices=REPO_TYPES, default="dataset")
+    p.add_argument("--type", choices=REPO_TYPES, default="dataset", help="dataset (default) or model")
     p.add_argument("--revision", default=None, help="tag name for the new revision (default: next vN)")
-    p.add_argument("--message", "-m", default=None)
+    p.add_argument("--message", "-m", default=None, help="note stored with the revision")
     p.add_argument("--exclude", action="append", default=[], metavar="PATTERN",
                    help=f"also leave out matching names ('/x' anchors at the root); always excluded: "
                         f"{' '.join(DEFAULT_EXCLUDE)}")
@@ -873,15 +873,15 @@ def _parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("pull", parents=[common], help="materialise one revision into a directory")
     p.add_argument("repo_id", metavar="REPO_ID[@REV]", help="namespace/name, optionally @revision (default latest)")
-    p.add_argument("--dest", type=Path, required=True)
-    p.add_argument("--type", choices=REPO_TYPES, default="dataset")
+    p.add_argument("--dest", type=Path, required=True, help="directory to write the revision into")
+    p.add_argument("--type", choices=REPO_TYPES, default="dataset", help="dataset (default) or model")
     p.add_argument("--overwrite", action="store_true", help="allow a non-empty --dest")
     p.add_argument("--remote", action="store_true", help="pull from $GPAYN_HUB_ENDPOINT/$HF_ENDPOINT instead")
     p.set_defaults(func=_cmd_pull)
 
     p = sub.add_parser("list", parents=[common], help="list repos, or the revisions of one repo")
-    p.add_argument("repo_id", nargs="?", default=None)
-    p.add_argument("--type", choices=REPO_TYPES, default=None)
+    p.add_argument("repo_id", nargs="?", default=None, help="list this repo's revisions (default: list the repos)")
+    p.add_argument("--type", choices=REPO_TYPES, default=None, help="only datasets or only models")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=_cmd_list)
     return ap

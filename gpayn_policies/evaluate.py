@@ -18,10 +18,10 @@ from envs.errors import GpaynError
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m gpayn_policies.evaluate", description=__doc__.splitlines()[0])
-    ap.add_argument("checkpoint")
-    ap.add_argument("--episodes", type=int, default=20)
+    ap.add_argument("checkpoint", help="checkpoint folder, run folder (its checkpoints/last) or hub:ns/name@rev")
+    ap.add_argument("--episodes", type=int, default=20, help="deterministic evaluation episodes (default 20)")
     ap.add_argument("--seed", type=int, default=None, help="first evaluation seed (default: the disjoint eval seeds)")
-    ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--out", type=Path, default=None, help="output folder (default: next to the checkpoint)")
     ap.add_argument("--no-strip", action="store_true",
                     help="skip the PNG strip (no rendering); the episodes then run in --envs parallel processes")
     ap.add_argument("--envs", type=int, default=2, help="parallel evaluation env processes with --no-strip (2)")

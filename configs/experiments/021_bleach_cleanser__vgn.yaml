@@ -4,7 +4,7 @@
 # steps and demos); every plot and card made with it says so.
 object: 021_bleach_cleanser
 generator: vgn
-methods: [gpayn, sac, oerld, awac]
+methods: [gpayn, sac, oerld, awac, rlpd]  # rlpd: beyond the paper
 seed: 0
 budgets:
   paper:
@@ -31,4 +31,4 @@ budgets:
       device: cpu
       max_episode_steps: 1000
       sac: {hidden_sizes: [256, 256], batch_size: 256, buffer_size: 200000, matmul_precision: bf16}
-      methods: {awac: {offline_steps: 5000}}
+      methods: {awac: {offline_steps: 5000}, rlpd: {train_freq: 2}}  # rlpd: UTD 0.5, what 2 cores afford

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from gpayn_policies.experiment import CONFIG_DIR, load_experiment, train_config
+from gpayn_policies.errors import GpaynError
+from gpayn_policies.experiment import CONFIG_DIR, load_experiment, parse_variant, train_config
 from gpayn_policies.train_config import TrainConfig
 
 PAIRS = sorted(p.stem for p in CONFIG_DIR.glob("*.yaml"))
@@ -25,7 +26,22 @@ def test_experiment_configs_build_every_method(pair: str, budget: str, tmp_path:
         assert cfg.sac.method == method
         if method == "awac":
             assert cfg.sac.train_freq == 1 and cfg.sac.offline_steps == (25_000 if budget == "paper" else 5_000)
+        elif method == "rlpd":
+            assert cfg.sac.train_freq == (1 if budget == "paper" else 2) and cfg.sac.critic_layer_norm
         else:
             assert cfg.sac.train_freq == 10
         assert cfg.sac.hidden_sizes == ((1024, 1024) if budget == "paper" else (256, 256))
     assert len(PAIRS) == 10
+
+
+def test_a_variant_overrides_the_method_config_and_train_fields(tmp_path: Path) -> None:
+    label, method, fields = parse_variant("gpayn_ln=gpayn:critic_layer_norm=true,reward=reference,initial_alpha=0.1")
+    assert (label, method) == ("gpayn_ln", "gpayn")
+    exp = load_experiment("004_sugar_box", "superquadric", "cpu")
+    cfg = TrainConfig.from_dict(train_config(exp["budgets"]["cpu"], method, "004_sugar_box", "superquadric", 0, "cpu",
+                                             tmp_path / label, tmp_path / "data", fields))
+    assert cfg.sac.critic_layer_norm and cfg.sac.initial_alpha == 0.1 and cfg.reward == "reference"
+    assert cfg.sac.hidden_sizes == (256, 256)  # the budget's own settings stay
+    for bad in ("gpayn_ln", "=gpayn:x=1", "a=gpayn:novalue"):
+        with pytest.raises(GpaynError, match="variant"):
+            parse_variant(bad)
