@@ -148,6 +148,10 @@ class ICubGraspEnv(gym.Env):
         """Actuator-space positions of the 9 hand actuators (joint angle or tendon length)."""
         return self.data.actuator_length[self._hand_act].copy()
 
+    def target_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """(position [m], yaw/pitch/roll [rad]) of the accumulated Cartesian target the IK tracks (copies)."""
+        return self._target_pos.copy(), self._target_ypr.copy()
+
     def touch(self) -> np.ndarray:
         """Binary fingertip-object contact per finger (thumb, index, middle, ring, little)."""
         out = np.zeros(len(C.FINGERS), dtype=np.float32)

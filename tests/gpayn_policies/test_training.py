@@ -280,3 +280,20 @@ def test_sac_learns_pendulum_through_the_training_loop(tmp_path: Path) -> None:
         assert row["eval_return"] > _random_policy_return(5, seed=0) + 400, row["eval_return"]
     else:
         assert row["eval_return"] > -300, row["eval_return"]
+
+
+def test_diagnose_reports_outcomes_drift_and_actions(demos: Path, tmp_path: Path, capsys) -> None:
+    from gpayn_policies.diagnose import main as diagnose
+
+    out = tmp_path / "run"
+    assert train_main(["--method", "gpayn", "--dataset", "local/sugar", "--dataset-root", str(demos), "--steps", "20",
+                       "--eval-every", "20", "--eval-episodes", "1", "--output", str(out), *TINY]) == 0
+    report = tmp_path / "diag.json"
+    assert diagnose([str(out / "checkpoints" / "last"), "--episodes", "1", "--dataset", str(demos),
+                     "--json", str(report)]) == 0
+    text = capsys.readouterr().out
+    assert "arm still on" in text and "target moved" in text
+    (row,) = json.loads(report.read_text()).values()
+    assert row[0]["cause"] in {"ik_failure", "timeout", "moved_object", "fell", "success"}
+    assert len(row[0]["mean_abs_action"]) == 15 and len(row[0]["drift_m"]) == 3
+    assert diagnose([str(tmp_path)]) == 2  # not a checkpoint folder
