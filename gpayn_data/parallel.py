@@ -8,9 +8,11 @@ resumed shard by shard and merged only when every shard is complete.
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import json
 import logging
 import multiprocessing as mp
+import os
 import queue
 import shutil
 from pathlib import Path
@@ -22,19 +24,33 @@ log = logging.getLogger(__name__)
 PLAN_FILE = "plan.json"
 
 
+class WorkerError(GpaynError):
+    """A collection worker process died or failed (exit 1: not the user's input)."""
+
+
 def _worker(cfg_dict: dict, shard_root: str, start: int, end: int, feats: dict, q: mp.Queue) -> None:
-    from gpayn_data.collect import CollectConfig
-    from gpayn_data.metadata import episodes
-    from gpayn_data.writer import EpisodeWriter, Interrupted, record_into
+    from gpayn_data.collect_config import CollectConfig
+    from gpayn_data.writer import EpisodeWriter, Interrupted, open_for_append, record_into
 
     cfg = CollectConfig(**cfg_dict)
     root = Path(shard_root)
-    exists = (root / "meta/info.json").is_file()
-    rows = episodes(root=root).to_dict("records") if exists else []
-    writer = EpisodeWriter(f"local/{root.name}", root, feats, create=not exists,
-                           checkpoint_every=cfg.checkpoint_every, rows=rows)
-    with contextlib.suppress(Interrupted):
-        record_into(writer, cfg, range(start + writer.num_episodes, end), q.put)
+    parent = os.getppid()
+
+    def report(row: dict) -> None:
+        q.put(row)
+        if os.getppid() != parent:  # the collecting process died (e.g. SIGKILL): finalize and stop
+            raise Interrupted("the collecting process is gone")
+
+    # one writer per shard at a time: a worker orphaned by a killed run finishes its episode before a resumed one
+    with (root.parent / f"{root.name}.lock").open("w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        rows = open_for_append(root)
+        writer = EpisodeWriter(f"local/{root.name}", root, feats, create=rows is None,
+                               checkpoint_every=cfg.checkpoint_every, rows=rows)
+        for row in writer.rows[len(writer.rows) - writer.recovered:]:
+            q.put(row)  # recovered from the spool: done
+        with contextlib.suppress(Interrupted):
+            record_into(writer, cfg, range(start + writer.num_episodes, end), report)
 
 
 def _plan(done: int, target: int, workers: int) -> list[tuple[int, int]]:
@@ -66,7 +82,8 @@ def collect_in_shards(cfg, feats: dict, create: bool, rows: list[dict], collecti
                                          "config": cfg.dataset_config()}))
     shard_roots = [shards / f"shard-{i:03d}" for i in range(len(blocks))]
     cfg_dict = {k: getattr(cfg, k) for k in ("repo_id", "root", "objects", "generator", "episodes", "seed",
-                                             "workers", "images", "clip", "resume", "checkpoint_every")}
+                                             "workers", "images", "clip", "resume", "checkpoint_every",
+                                             "max_episode_steps")}
     ctx = mp.get_context("spawn")
     q: mp.Queue = ctx.Queue()
     procs = [ctx.Process(target=_worker, args=(cfg_dict, str(r), s, e, feats, q), daemon=False)
@@ -83,9 +100,15 @@ def collect_in_shards(cfg, feats: dict, create: bool, rows: list[dict], collecti
         raise
     for p in procs:
         p.join()
+    failed = [(i, p.exitcode) for i, p in enumerate(procs) if p.exitcode != 0]
+    if failed:  # the shards stay; --resume finishes them
+        i, code = failed[0]
+        how = f"was killed by signal {-code}" if code < 0 else f"failed with exit code {code}"
+        raise WorkerError(f"collection worker {i} ({shard_roots[i].name}) {how}; its finished episodes are kept in "
+                          f"{shards}: run the same command with --resume to finish")
     counts = [len(episodes(root=r)) if (r / "meta/info.json").is_file() else 0 for r in shard_roots]
-    if any(p.exitcode != 0 for p in procs) or counts != [e - s for s, e in blocks]:
-        raise KeyboardInterrupt("a worker stopped early")  # shards stay; --resume finishes them
+    if counts != [e - s for s, e in blocks]:
+        raise KeyboardInterrupt("a worker stopped early")  # interrupted (SIGINT/SIGTERM); --resume finishes
     return _merge(cfg, create, rows, collection, shard_roots, shards, start_run, write_collection, episodes)
 
 

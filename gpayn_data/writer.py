@@ -4,8 +4,13 @@ LeRobot writes parquet footers only at ``finalize()``, and a finalized ``LeRobot
 episodes (it would reopen and overwrite its last files). So the writer works in *segments*: it finalizes every
 ``checkpoint_every`` episodes and reopens the dataset (LeRobot's resume path, which starts new files). SIGINT and
 SIGTERM are deferred while an episode is being written and then stop the collection cleanly: the episode in flight
-(still in memory) is dropped and everything finished is finalized. After a hard kill (SIGKILL, power loss) at most
-the last unfinalized segment is lost: ``repair_dataset`` removes its footer-less files and restores the metadata.
+(still in memory) is dropped and everything finished is finalized.
+
+A hard kill (SIGKILL, power loss) loses at most the episode in flight: every finished episode is first written to
+a *spool* next to the dataset (``.<name>.spool/<index>.pkl``, atomically) and removed from it only once a
+finalization made it durable in the dataset. On resume, ``open_for_append`` drops the dataset's unfinalized tail
+(``repair_dataset``; before the first finalization that is the whole folder) and the writer re-adds the spooled
+episodes, in order, before recording new ones.
 """
 
 from __future__ import annotations
@@ -13,6 +18,9 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
+import os
+import pickle
+import shutil
 import signal
 import warnings
 from pathlib import Path
@@ -21,6 +29,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 
 from envs import constants as C
+from gpayn_data import faults
 from gpayn_data.metadata import DatasetError, write_episode_table
 from gpayn_data.recorder import EpisodeRecord
 
@@ -97,8 +106,70 @@ def open_dataset(repo_id: str, root: Path):
     return LeRobotDataset(repo_id, root=root, video_backend="pyav")
 
 
+class EpisodeSpool:
+    """Finished episodes kept on disk until a finalization makes them durable in the dataset."""
+
+    def __init__(self, root: Path) -> None:
+        self.dir = Path(root).parent / f".{Path(root).name}.spool"
+
+    def put(self, index: int, record: EpisodeRecord) -> None:
+        self.dir.mkdir(parents=True, exist_ok=True)
+        tmp = self.dir / f".{index:07d}.tmp"
+        with tmp.open("wb") as f:
+            pickle.dump(record, f, protocol=pickle.HIGHEST_PROTOCOL)
+            f.flush()
+            os.fsync(f.fileno())
+        tmp.replace(self.dir / f"{index:07d}.pkl")
+
+    def _files(self) -> list[tuple[int, Path]]:
+        return sorted((int(p.stem), p) for p in self.dir.glob("*.pkl")) if self.dir.is_dir() else []
+
+    def pending(self, start: int) -> list[EpisodeRecord]:
+        """The spooled episodes ``start, start + 1, ...`` (stopping at the first gap)."""
+        out = []
+        for index, path in self._files():
+            if index < start:
+                continue
+            if index != start + len(out):
+                break
+            with path.open("rb") as f:
+                out.append(pickle.load(f))  # noqa: S301 - our own files, written by ``put``
+        return out
+
+    def release(self, below: int) -> None:
+        """Forget the episodes ``< below`` (finalized); the folder goes when it is empty."""
+        for index, path in self._files():
+            if index < below:
+                path.unlink()
+        if self.dir.is_dir() and not any(self.dir.iterdir()):
+            self.dir.rmdir()
+
+
+def open_for_append(root: Path) -> list[dict] | None:
+    """The episode rows of the dataset at ``root`` after dropping its unfinalized tail, or None when nothing durable
+    is there (no dataset yet, or killed before its first finalization: the folder is removed) and it must be
+    created. The spool, outside the folder, keeps the finished episodes either way."""
+    from gpayn_data.metadata import episodes
+
+    root = Path(root)
+    if not (root / "meta/info.json").is_file():
+        if root.exists():
+            shutil.rmtree(root)
+        return None
+    kept = repair_dataset(root)
+    if kept >= 0:
+        log.warning("repaired %s after an unclean stop: %d finalized episodes kept", root, kept)
+    if not sorted((root / "meta/episodes").glob("chunk-*/file-*.parquet")):
+        log.warning("%s holds no finalized episode; starting it again (finished episodes are in the spool)", root)
+        shutil.rmtree(root)
+        return None
+    return episodes(root=root).to_dict("records")
+
+
 class EpisodeWriter:
-    """Appends ``EpisodeRecord``s to one dataset; ``rows`` mirrors the per-episode table."""
+    """Appends ``EpisodeRecord``s to one dataset; ``rows`` mirrors the per-episode table.
+
+    Episodes left in the spool by a hard kill are re-added first (``recovered`` counts them)."""
 
     def __init__(self, repo_id: str, root: Path, features: dict, *, create: bool, checkpoint_every: int = 20,
                  rows: list[dict] | None = None) -> None:
@@ -118,6 +189,14 @@ class EpisodeWriter:
         if len(self.rows) != self.ds.meta.total_episodes:
             raise DatasetError(f"episode table has {len(self.rows)} rows but the dataset has "
                                f"{self.ds.meta.total_episodes} episodes")
+        self.spool = EpisodeSpool(self.root)
+        self.spool.release(len(self.rows))  # finalized before the kill
+        recovered = self.spool.pending(len(self.rows))
+        for record in recovered:
+            self._write(record)
+        self.recovered = len(recovered)
+        if recovered:
+            log.warning("re-added %d finished episodes from %s", len(recovered), self.spool.dir)
 
     def _check_features(self, features: dict) -> None:
         have = {k: (v["dtype"], tuple(v["shape"])) for k, v in self.ds.meta.features.items() if k in features}
@@ -134,29 +213,44 @@ class EpisodeWriter:
         return len(self.rows)
 
     def add(self, record: EpisodeRecord, stop: GracefulStop | None = None) -> None:
-        if self.ds is None:
-            self.ds = open_dataset(self.repo_id, self.root)
         if stop:
             stop.writing(True)
         try:
-            for frame in record.frames:
-                self.ds.add_frame(frame)
-            with _fast_embed_images():
-                self.ds.save_episode()
-            self.rows.append({"episode_index": len(self.rows), **record.row})
-            self._pending += 1
-            if self._pending >= self.checkpoint_every:
-                self.checkpoint()
+            self.spool.put(len(self.rows), record)
+            faults.hit("spooled", self.root.name)
+            self._write(record)
         finally:
             if stop:
                 stop.writing(False)
 
+    def _write(self, record: EpisodeRecord) -> None:
+        if self.ds is None:
+            self.ds = open_dataset(self.repo_id, self.root)
+        for frame in record.frames:
+            self.ds.add_frame(frame)
+        with _fast_embed_images():
+            self.ds.save_episode()
+        faults.hit("saved", self.root.name)
+        self.rows.append({"episode_index": len(self.rows), **record.row})
+        self._pending += 1
+        if self._pending >= self.checkpoint_every:
+            self.checkpoint()
+
     def checkpoint(self) -> None:
-        """Finalize what is written (durable on disk) and let the next ``add`` reopen the dataset."""
+        """Finalize what is written (durable on disk), release it from the spool, let the next write reopen."""
         if self.ds is not None:
+            if os.environ.get(faults.ENV_VAR):  # the test point between the data and the metadata footers
+                close_meta = self.ds.meta._close_writer  # noqa: SLF001
+
+                def close_with_fault() -> None:
+                    faults.hit("finalize", self.root.name)
+                    close_meta()
+
+                self.ds.meta._close_writer = close_with_fault  # noqa: SLF001
             self.ds.finalize()
             self.ds = None
         write_episode_table(self.root, self.rows)
+        self.spool.release(len(self.rows))
         self._pending = 0
 
     def close(self) -> None:
