@@ -1,0 +1,238 @@
+"""``python -m gpayn_data.render REPO --episode K|--all``: MP4s of recorded episodes, made by exact replay.
+
+A dataset stores each episode's seed and actions, and the simulation is deterministic, so an episode can be
+re-simulated after the fact and rendered from any camera: reset with ``episode.seed``, apply the stored actions and
+check, step by step, that the state equals the stored ``observation.state`` (a divergence stops with a message
+naming the step and the code versions involved). The ``close`` view is a free camera that follows the hand and the
+object; ``head`` is the robot's head camera; ``both`` puts them side by side. Every frame carries the step, the
+reward, the fingertip contacts and the object's height; the last one the episode's outcome.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from envs.errors import GpaynError
+
+VIEWS = ("close", "head", "both")
+WIDTH, HEIGHT = 480, 360
+
+
+class ReplayDivergence(GpaynError):
+    """Re-simulating an episode did not reproduce its stored states."""
+
+
+@dataclass
+class StoredEpisode:
+    """What replay needs from one dataset episode."""
+
+    index: int
+    seed: int
+    object: str
+    generator: str
+    states: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    cause: str
+    success: bool
+    max_episode_steps: int
+    recorded_with: str
+
+
+def load_episode(root: Path, index: int) -> StoredEpisode:
+    import pyarrow.compute as pc
+    import pyarrow.parquet as pq
+
+    from gpayn_data import features as F
+    from gpayn_data.metadata import episodes, read_collection
+
+    table = episodes(root=root)
+    if not 0 <= index < len(table):
+        raise GpaynError(f"{root} has episodes 0..{len(table) - 1}, not {index}")
+    row = table.iloc[index]
+    files = sorted((root / "data").glob("chunk-*/file-*.parquet"))
+    data = pq.read_table(files, columns=[F.STATE, F.ACTION, F.REWARD, "episode_index", "frame_index"])
+    data = data.filter(pc.equal(data["episode_index"], index)).sort_by("frame_index")
+    collection = read_collection(root) or {}
+    config = collection.get("config", {})
+    runs = collection.get("runs", [])
+    return StoredEpisode(
+        index=index, seed=int(row["seed"]), object=str(row["object"]), generator=str(row["grasp_generator"]),
+        states=np.stack(data[F.STATE].to_numpy(zero_copy_only=False)),
+        actions=np.stack(data[F.ACTION].to_numpy(zero_copy_only=False)),
+        rewards=data[F.REWARD].to_numpy(zero_copy_only=False).ravel(),
+        cause=str(row["cause"]), success=bool(row["success"]),
+        max_episode_steps=int(config.get("max_episode_steps", 2000)),
+        recorded_with=", ".join(sorted({r.get("code_version", "?") for r in runs})) or "unknown")
+
+
+Hook = Callable[[object, int, dict], None]
+
+
+def replay(ep: StoredEpisode, on_frame: Hook | None = None) -> dict:
+    """Re-simulate ``ep``, calling ``on_frame(env, t, info)`` before each step and once after the last; returns the
+    final step's info. Raises ``ReplayDivergence`` at the first state that differs from the stored one."""
+    from envs import ICubGraspEnv
+    from gpayn_data import features as F
+    from gpayn_data.metadata import code_version
+
+    env = ICubGraspEnv(object=ep.object, grasp_generator=ep.generator, obs_mode="state",
+                       max_episode_steps=ep.max_episode_steps)
+    try:
+        obs, info = env.reset(seed=ep.seed)
+        for t, action in enumerate(ep.actions):
+            state = F.state_vector(obs)
+            if not np.array_equal(state, ep.states[t]):
+                import mujoco
+
+                diff = float(np.abs(state - ep.states[t]).max())
+                raise ReplayDivergence(
+                    f"episode {ep.index} diverges from its stored states at step {t} (max |difference| {diff:.3g}): "
+                    f"recorded with gpayn {ep.recorded_with}, replayed with gpayn {code_version()} and mujoco "
+                    f"{mujoco.__version__}")
+            if on_frame is not None:
+                on_frame(env, t, {**info, "reward": float(ep.rewards[t - 1]) if t else 0.0})
+            obs, _, _, _, info = env.step(action)
+        if on_frame is not None:
+            on_frame(env, len(ep.actions), {**info, "reward": float(ep.rewards[-1]), "final": True})
+        return info
+    finally:
+        env.close()
+
+
+class Framer:
+    """Renders the requested view of an env state and writes the annotation onto it."""
+
+    def __init__(self, view: str, ep: StoredEpisode) -> None:
+        self.view, self.ep = view, ep
+        self._renderer = None
+
+    def _close_view(self, env) -> np.ndarray:  # noqa: ANN001 - an ICubGraspEnv
+        import mujoco
+
+        from envs.perception.camera import ensure_offscreen_gl
+
+        if self._renderer is None:
+            ensure_offscreen_gl()
+            self._renderer = mujoco.Renderer(env.model, height=HEIGHT, width=WIDTH)
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        hand, _ = env.eef_pose()
+        cam.lookat[:] = 0.5 * (hand + env.object_pos)
+        cam.distance, cam.azimuth, cam.elevation = 0.55, 120.0, -20.0
+        self._renderer.update_scene(env.data, camera=cam)
+        return self._renderer.render().copy()
+
+    def _head_view(self, env) -> np.ndarray:  # noqa: ANN001
+        from PIL import Image
+
+        rgb = env.camera.rgb(env.data)
+        return np.asarray(Image.fromarray(rgb).resize((WIDTH, HEIGHT)))
+
+    def frame(self, env, t: int, info: dict) -> np.ndarray:  # noqa: ANN001
+        views = {"close": [self._close_view], "head": [self._head_view],
+                 "both": [self._close_view, self._head_view]}[self.view]
+        image = np.concatenate([v(env) for v in views], axis=1)
+        return self._annotate(image, env, t, info)
+
+    def _annotate(self, image: np.ndarray, env, t: int, info: dict) -> np.ndarray:  # noqa: ANN001
+        from PIL import Image, ImageDraw
+
+        n = int(np.asarray(env.touch()).sum())
+        z = float(env.object_pos[2])
+        lines = [f"episode {self.ep.index}  {self.ep.object} / {self.ep.generator}  seed {self.ep.seed}",
+                 f"step {t}/{len(self.ep.actions)}  reward {info.get('reward', 0.0):+.2f}  contacts {n}/5  "
+                 f"object z {z:.3f} m"]
+        if info.get("final"):
+            lines.append(f"outcome: {'SUCCESS' if self.ep.success else 'failure'} ({self.ep.cause})")
+        img = Image.fromarray(image)
+        draw = ImageDraw.Draw(img)
+        draw.rectangle([0, 0, img.width, 14 * len(lines) + 6], fill=(0, 0, 0))
+        for i, line in enumerate(lines):
+            draw.text((6, 3 + 14 * i), line, fill=(255, 255, 255))
+        return np.asarray(img)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+
+
+def render_episode(root: Path, index: int, out: Path, view: str = "close", stride: int = 1, fps: int = 40) -> Path:
+    """Write ``out`` (MP4, H.264) of episode ``index``: every ``stride``-th step and the last, annotated."""
+    import av
+
+    ep = load_episode(root, index)
+    framer = Framer(view, ep)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp.mp4")
+    container = av.open(str(tmp), mode="w")
+    stream = None
+    try:
+        def write(env, t: int, info: dict) -> None:  # noqa: ANN001
+            nonlocal stream
+            if t % stride and not info.get("final"):
+                return
+            image = framer.frame(env, t, info)
+            if stream is None:
+                stream = container.add_stream("libx264", rate=max(1, round(fps / stride)))
+                stream.width, stream.height, stream.pix_fmt = image.shape[1], image.shape[0], "yuv420p"
+            for packet in stream.encode(av.VideoFrame.from_ndarray(image, format="rgb24")):
+                container.mux(packet)
+
+        replay(ep, write)
+        for packet in stream.encode():
+            container.mux(packet)
+    finally:
+        container.close()
+        framer.close()
+    tmp.replace(out)
+    return out
+
+
+def _episodes(a: argparse.Namespace, n: int) -> Iterator[int]:
+    return iter(range(n)) if a.all else iter([a.episode])
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m gpayn_data.render", description=__doc__.splitlines()[0])
+    ap.add_argument("repo", help="dataset repo id, e.g. local/icub_sugar")
+    ap.add_argument("--root", type=Path, default=None, help="dataset directory (default datasets/<repo>)")
+    which = ap.add_mutually_exclusive_group(required=True)
+    which.add_argument("--episode", type=int, help="episode index to render")
+    which.add_argument("--all", action="store_true", help="render every episode")
+    ap.add_argument("--camera", choices=VIEWS, default="close",
+                    help="close (a camera following the hand and the object; default), head, or both side by side")
+    ap.add_argument("--stride", type=int, default=2,
+                    help="render every N-th step (default 2: a 20 fps video of the 40 Hz control; 1: every step)")
+    ap.add_argument("--out", type=Path, default=None, help="output folder (default outputs/<repo>/videos)")
+    a = ap.parse_args(argv)
+    from gpayn_data.metadata import default_root, episodes
+
+    root = a.root or default_root(a.repo)
+    out = a.out or Path("outputs") / a.repo / "videos"
+    try:
+        if not (root / "meta/info.json").is_file():
+            raise GpaynError(f"no dataset at {root}")
+        if a.stride < 1:
+            raise GpaynError(f"--stride must be >= 1, got {a.stride}")
+        n = len(episodes(root=root))
+        for k in _episodes(a, n):
+            path = render_episode(root, k, out / f"episode_{k:06d}_{a.camera}.mp4", a.camera, a.stride)
+            print(f"wrote {path}")
+    except ReplayDivergence as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except GpaynError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
