@@ -16,6 +16,7 @@ Only metadata and the few plotted episodes are read; videos are decoded with PyA
 from __future__ import annotations
 
 import argparse
+import base64
 import io
 import sys
 import warnings
@@ -234,8 +235,31 @@ def _causes(table: pd.DataFrame) -> str:
                               "episode indices"], rows))
 
 
-def report(repo_id: str, root: str | Path | None = None, out: str | Path | None = None, episode: int = 0) -> Path:
-    """Write ``report.html`` and the PNGs into ``out``; returns the HTML path. Raises ``DatasetError``."""
+def demo_videos(path: Path, table: pd.DataFrame, out_dir: Path, stride: int) -> str:
+    """One successful and one failed episode per object x generator, rendered by replay (``render.py``) into
+    ``out_dir/videos/`` and inlined into the report as base64 MP4."""
+    from gpayn_data.render import render_episode
+
+    parts = []
+    for (obj, gen), g in table.groupby(["object", "grasp_generator"], sort=True):
+        for label, rows in (("success", g[g["success"].astype(bool)]), ("failure", g[~g["success"].astype(bool)])):
+            if rows.empty:
+                parts.append(H.note(f"{obj} / {gen}: no {label} to show"))
+                continue
+            k = int(rows["episode_index"].iloc[0])
+            mp4 = render_episode(path, k, out_dir / "videos" / f"episode_{k:06d}.mp4", "close", stride)
+            data = base64.b64encode(mp4.read_bytes()).decode("ascii")
+            caption = (f"{obj} / {gen}: episode {k}, {label} ({rows['cause'].iloc[0]}), "
+                       f"{int(rows['length'].iloc[0])} steps (every {stride}th step)")
+            parts.append(f'<figure><video controls muted width="480" src="data:video/mp4;base64,{data}"></video>'
+                         f"<figcaption>{H.esc(caption)}</figcaption></figure>")
+    return H.section("videos", "Demonstrations (replayed)", *parts)
+
+
+def report(repo_id: str, root: str | Path | None = None, out: str | Path | None = None, episode: int = 0,
+           videos: bool = True, video_stride: int = 8) -> Path:
+    """Write ``report.html`` and the PNGs (and, with ``videos``, the MP4s) into ``out``; returns the HTML path.
+    Raises ``DatasetError``."""
     d = dataset_info(repo_id, root)
     path = Path(d["root"])
     table = episodes(repo_id, path).sort_values("episode_index").reset_index(drop=True)
@@ -284,6 +308,8 @@ def report(repo_id: str, root: str | Path | None = None, out: str | Path | None 
     else:
         cam = H.note("no camera images stored in this dataset (collected without --images)")
     sections.append(H.section("camera", f"Head camera, episode {episode}", cam))
+    if videos:
+        sections.append(demo_videos(path, table, out_dir, video_stride))
     sections.append(_causes(table))
 
     for fname, data in pngs.items():
@@ -299,9 +325,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--root", type=Path, default=None, help="dataset directory (default datasets/<repo_id>)")
     ap.add_argument("--out", type=Path, default=None, help="report directory (default outputs/<repo_id>/report)")
     ap.add_argument("--episode", type=int, default=0, help="episode for the camera strip (default 0)")
+    ap.add_argument("--no-videos", action="store_true",
+                    help="skip the replayed videos of one success and one failure per object x generator")
+    ap.add_argument("--video-stride", type=int, default=8, help="render every N-th step in the videos (default 8)")
     a = ap.parse_args(argv)
     try:
-        path = report(a.repo_id, a.root, a.out, a.episode)
+        if a.video_stride < 1:
+            raise GpaynError(f"--video-stride must be >= 1, got {a.video_stride}")
+        path = report(a.repo_id, a.root, a.out, a.episode, videos=not a.no_videos, video_stride=a.video_stride)
     except (GpaynError, OSError) as exc:
         print("error: " + " ".join(str(exc).split()), file=sys.stderr)
         return 2

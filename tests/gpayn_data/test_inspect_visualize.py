@@ -151,6 +151,11 @@ def test_visualize_writes_report_with_sections_and_pngs(state_ds: Path, tmp_path
     _check_report(out / "report.html", expect_camera=False)
     html = (out / "report.html").read_text()
     assert "no camera images stored" in html
+    # one success and one failure of the pair, replayed into MP4s and inlined
+    videos = re.findall(r'<video controls muted width="480" src="data:video/mp4;base64,([^"]+)"', html)
+    table = episodes(root=state_ds)
+    assert len(videos) == int(table["success"].any()) + int((~table["success"].astype(bool)).any())
+    assert {base64.b64decode(v) for v in videos} == {p.read_bytes() for p in (out / "videos").glob("*.mp4")}
     failed = episodes(root=state_ds).query("~success")
     for cause in set(failed["cause"]):  # the failure causes table names every cause, or says there was none
         assert str(cause) in html
@@ -162,7 +167,7 @@ def test_visualize_writes_report_with_sections_and_pngs(state_ds: Path, tmp_path
 def test_visualize_default_out_dir(state_ds: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                    capsys: pytest.CaptureFixture[str]) -> None:
     monkeypatch.chdir(tmp_path)
-    assert visualize.main([STATE_REPO, "--root", str(state_ds)]) == 0
+    assert visualize.main([STATE_REPO, "--root", str(state_ds), "--no-videos"]) == 0
     expected = Path("outputs") / STATE_REPO / "report" / "report.html"
     assert capsys.readouterr().out.strip() == str(expected)
     assert (tmp_path / expected).is_file()
@@ -171,7 +176,8 @@ def test_visualize_default_out_dir(state_ds: Path, tmp_path: Path, monkeypatch: 
 
 def test_visualize_camera_strip_when_images_stored(image_ds: Path, tmp_path: Path) -> None:
     out = tmp_path / "report"
-    assert visualize.main([IMAGE_REPO, "--root", str(image_ds), "--out", str(out), "--episode", "1"]) == 0
+    assert visualize.main([IMAGE_REPO, "--root", str(image_ds), "--out", str(out), "--episode", "1",
+                           "--no-videos"]) == 0
     images = _check_report(out / "report.html", expect_camera=True)
     strip = images["camera_episode_1.png"]
     assert strip.width > 1000
