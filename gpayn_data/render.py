@@ -43,6 +43,8 @@ class StoredEpisode:
     success: bool
     max_episode_steps: int
     recorded_with: str
+    label: str = ""
+    """Caption of the video (default "episode <index>")."""
 
 
 def load_episode(root: Path, index: int) -> StoredEpisode:
@@ -146,7 +148,8 @@ class Framer:
 
         n = int(np.asarray(env.touch()).sum())
         z = float(env.object_pos[2])
-        lines = [f"episode {self.ep.index}  {self.ep.object} / {self.ep.generator}  seed {self.ep.seed}",
+        lines = [f"{self.ep.label or f'episode {self.ep.index}'}  {self.ep.object} / {self.ep.generator}  "
+                 f"seed {self.ep.seed}",
                  f"step {t}/{len(self.ep.actions)}  reward {info.get('reward', 0.0):+.2f}  contacts {n}/5  "
                  f"object z {z:.3f} m"]
         if info.get("final"):
@@ -164,10 +167,14 @@ class Framer:
 
 
 def render_episode(root: Path, index: int, out: Path, view: str = "close", stride: int = 1, fps: int = 40) -> Path:
-    """Write ``out`` (MP4, H.264) of episode ``index``: every ``stride``-th step and the last, annotated."""
+    """Write ``out`` (MP4, H.264) of dataset episode ``index``: every ``stride``-th step and the last, annotated."""
+    return write_video(load_episode(root, index), out, view, stride, fps)
+
+
+def write_video(ep: StoredEpisode, out: Path, view: str = "close", stride: int = 1, fps: int = 40) -> Path:
+    """Replay ``ep`` (from a dataset or recorded during an evaluation) into the MP4 ``out``."""
     import av
 
-    ep = load_episode(root, index)
     framer = Framer(view, ep)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp.mp4")

@@ -13,8 +13,10 @@ def _fmt(x: object, digits: int = 2) -> str:
 
 
 def write_card(folder: Path, cfg: TrainConfig, history: list[dict], evaluation: dict | None, dataset: dict,
-               env_steps: int, schedule: str = "") -> Path:
+               env_steps: int, schedule: str = "", videos: dict[str, str] | None = None) -> Path:
     ev = evaluation or {}
+    video_lines = "".join(f"- [{kind} (MP4)]({name})\n" for kind, name in (videos or {}).items())
+    video_block = (f"\nVideos of this evaluation (whole episodes, replayed):\n\n{video_lines}" if video_lines else "")
     budget = {"cpu": "**CPU budget (reduced settings, not the paper's)**", "paper": "paper settings",
               "custom": "custom settings"}[cfg.budget]
     dataset_line = (f"`{dataset.get('repo_id')}` @ `{dataset.get('revision') or 'local copy'}` "
@@ -54,6 +56,7 @@ Deterministic policy (tanh of the mean), {ev.get("episodes", "?")} episodes with
 |---|---|---|---|---|
 | {_fmt(ev.get("success_rate"))} | [{_fmt(ev.get("ci_low"))}, {_fmt(ev.get("ci_high"))}] | {_fmt(ev.get("mean_length"), 0)} | {_fmt(ev.get("mean_steps_to_success"), 0)} | {_fmt(ev.get("mean_return"), 1)} |
 
+{video_block}
 ![learning curve](learning_curve.png)
 
 | env steps | success | 95% interval | mean length | return |

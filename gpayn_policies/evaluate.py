@@ -26,10 +26,15 @@ def main(argv: list[str] | None = None) -> int:
                     help="skip the PNG strip (no rendering); the episodes then run in --envs parallel processes")
     ap.add_argument("--envs", type=int, default=2, help="parallel evaluation env processes with --no-strip (2)")
     ap.add_argument("--threads", type=int, default=None, help="torch threads of this process (default 1)")
+    ap.add_argument("--video", action="store_true",
+                    help="also write MP4s of the first success and the first failure (replayed, whole episodes)")
+    ap.add_argument("--video-stride", type=int, default=4, help="render every N-th step of the videos (default 4)")
     a = ap.parse_args(argv)
     try:
         if a.episodes < 1:
             raise GpaynError(f"--episodes must be >= 1, got {a.episodes}")
+        if a.video_stride < 1:
+            raise GpaynError(f"--video-stride must be >= 1, got {a.video_stride}")
         from gpayn_policies.checkpoint import from_pretrained, resolve
         from gpayn_policies.evaluation import EVAL_SEED_BASE, evaluate_policy
         from gpayn_policies.train_config import TrainConfig
@@ -52,7 +57,8 @@ def main(argv: list[str] | None = None) -> int:
     env = make_envs(cfg, n_envs, processes=n_envs > 1, autoreset=False, render=not a.no_strip)
     frames: list | None = None if a.no_strip else []
     ev = evaluate_policy(agent, env, a.episodes, policy_observation(cfg, clip_encoder(cfg)),
-                         seed_base=EVAL_SEED_BASE if a.seed is None else a.seed, frames=frames)
+                         seed_base=EVAL_SEED_BASE if a.seed is None else a.seed, frames=frames,
+                         record=a.video and cfg.is_grasp_env)
     out = a.out or path / "eval"
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps(ev.to_dict(), indent=2))
@@ -71,6 +77,12 @@ def main(argv: list[str] | None = None) -> int:
     for o in ev.outcomes:
         print(f"  seed {o['seed']}: {'success' if o['success'] else 'fail'} ({o['cause']}), {o['length']} steps")
     print(f"wrote {out}/summary.json, outcomes.csv" + (", episode_strip.png" if frames else ""))
+    if a.video and cfg.is_grasp_env:
+        from gpayn_policies.videos import evaluation_videos
+
+        for kind, video in evaluation_videos(ev, cfg.object, cfg.generator, cfg.max_episode_steps, out / "videos",
+                                             a.video_stride).items():
+            print(f"wrote {video} (first {kind})")
     env.close()
     return 0
 

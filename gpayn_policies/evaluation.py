@@ -37,22 +37,29 @@ class EvalResult:
     mean_steps_to_success: float
     mean_return: float
     outcomes: list[dict] = field(default_factory=list)
+    trajectories: dict[int, dict[str, np.ndarray]] = field(default_factory=dict, repr=False)
+    """Per episode seed (with ``record=True``): the 23-d ``states`` seen, the ``actions`` taken and ``rewards``,
+    what ``gpayn_data.render`` needs to replay the episode into a video."""
 
     def to_dict(self, with_outcomes: bool = False) -> dict:
         d = asdict(self)
+        d.pop("trajectories")
         if not with_outcomes:
             d.pop("outcomes")
         return d
 
 
 def evaluate_policy(agent: SACAgent, envs: gym.vector.VectorEnv, episodes: int, obs: PolicyObservation,
-                    seed_base: int = EVAL_SEED_BASE, frames: list | None = None) -> EvalResult:
+                    seed_base: int = EVAL_SEED_BASE, frames: list | None = None, record: bool = False) -> EvalResult:
     """``episodes`` deterministic episodes (seeds ``seed_base + k``) spread over the envs of ``envs``.
 
     ``envs`` must not auto-reset (``envs.make.vector_env(..., autoreset=False)``): each env that finishes an episode
     is reset with the next seed, so the result depends on the seeds only, not on the number of envs. If ``frames``
     is a list and the envs run in this process, renders of episode 0 (every 10th step) are appended to it.
+    ``record`` keeps every episode's states, actions and rewards (``EvalResult.trajectories``; grasping env only).
     """
+    from envs.observation import STATE_SPEC
+
     n = envs.num_envs
     slot_episode = np.full(n, -1)
     slot_episode[: min(n, episodes)] = np.arange(min(n, episodes))
@@ -63,10 +70,20 @@ def evaluate_policy(agent: SACAgent, envs: gym.vector.VectorEnv, episodes: int, 
     ret, length = np.zeros(n), np.zeros(n, dtype=np.int64)
     outcomes: list[dict] = []
     render_env = envs.envs[0] if frames is not None and hasattr(envs, "envs") else None
+    tracks: list[dict[str, list]] = [{"states": [], "actions": [], "rewards": []} for _ in range(n)]
+    trajectories: dict[int, dict[str, np.ndarray]] = {}
     while (slot_episode >= 0).any():
         with torch.no_grad():
             action = agent.act(torch.from_numpy(flat), deterministic=True).cpu().numpy()
+        if record:
+            states = STATE_SPEC.flatten(raw)
+            for i in np.flatnonzero(slot_episode >= 0):
+                tracks[i]["states"].append(states[i])
+                tracks[i]["actions"].append(action[i].astype(np.float32))
         raw, reward, terminated, truncated, info = envs.step(action)
+        if record:
+            for i in np.flatnonzero(slot_episode >= 0):
+                tracks[i]["rewards"].append(float(reward[i]))
         active = slot_episode >= 0
         ret += np.where(active, reward, 0.0)
         length += active
@@ -82,6 +99,9 @@ def evaluate_policy(agent: SACAgent, envs: gym.vector.VectorEnv, episodes: int, 
             cause = str(info["cause"][i]) if "cause" in info else ("truncated" if truncated[i] else "terminated")
             outcomes.append({"seed": seed_base + int(slot_episode[i]), "success": success, "cause": cause,
                              "length": int(length[i]), "return": float(ret[i])})
+            if record:
+                trajectories[seed_base + int(slot_episode[i])] = {k: np.asarray(v) for k, v in tracks[i].items()}
+                tracks[i] = {"states": [], "actions": [], "rewards": []}
             ret[i], length[i] = 0.0, 0
             if next_episode < episodes:
                 slot_episode[i], next_episode = next_episode, next_episode + 1
@@ -98,4 +118,5 @@ def evaluate_policy(agent: SACAgent, envs: gym.vector.VectorEnv, episodes: int, 
     return EvalResult(episodes, len(wins) / max(episodes, 1), lo, hi,
                       float(np.mean([o["length"] for o in outcomes])) if outcomes else float("nan"),
                       float(np.mean([o["length"] for o in wins])) if wins else float("nan"),
-                      float(np.mean([o["return"] for o in outcomes])) if outcomes else float("nan"), outcomes)
+                      float(np.mean([o["return"] for o in outcomes])) if outcomes else float("nan"), outcomes,
+                      trajectories)

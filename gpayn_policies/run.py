@@ -81,7 +81,8 @@ class Run:
         plots.learning_curve(self.history, self.out / CURVE_PNG, title=title)
 
     # --- checkpoints ----------------------------------------------------------------------------------------------
-    def save(self, evaluation: dict | None) -> Path:
+    def save(self, evaluation: dict | None, videos: dict[str, Path] | None = None) -> Path:
+        """Write the checkpoint; ``videos`` (MP4s of this evaluation, anywhere) are moved into its ``videos/``."""
         ckpt = self.out / "checkpoints" / f"{self.step:09d}"
         buf_mb = self.buffer.obs.element_size() * self.buffer.obs.numel() * 2 / 2**20
         extra = {"step": self.step, "history": self.history, "sample_rng": self.sample_rng.get_state().tolist(),
@@ -92,8 +93,13 @@ class Run:
                         train_config=self.cfg.to_dict(), training_state=True, extra_state=extra)
         if (self.out / CURVE_PNG).is_file():
             (ckpt / CURVE_PNG).write_bytes((self.out / CURVE_PNG).read_bytes())
+        linked = {}
+        for kind, video in (videos or {}).items():
+            (ckpt / "videos").mkdir(exist_ok=True)
+            linked[kind] = f"videos/{video.name}"
+            video.replace(ckpt / linked[kind])
         card.write_card(ckpt, self.cfg, self.history, evaluation, self.dataset_info, env_steps=self.step,
-                        schedule=self.method.describe())
+                        schedule=self.method.describe(), videos=linked)
         last = self.out / "checkpoints" / "last"
         if last.is_symlink() or last.exists():
             last.unlink()

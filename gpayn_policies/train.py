@@ -26,6 +26,8 @@ FLAGS = {  # flag -> (config key, type, help)
     "--steps": ("steps", int, "online env steps (paper 5e6)"),
     "--eval-every": ("eval_every", int, "env steps between evaluations and checkpoints"),
     "--eval-episodes": ("eval_episodes", int, "deterministic episodes per evaluation"),
+    "--eval-videos": ("eval_videos", str, "MP4s of the first success and failure of an evaluation, linked from "
+                      "the card: none (default), final or all"),
     "--eval-envs": ("eval_envs", int, "parallel evaluation env processes (default 2)"),
     "--seed": ("seed", int, "seed of the networks, sampling and training episodes"),
     "--device": ("device", str, "cpu or cuda (learner and, in vision mode, CLIP)"),

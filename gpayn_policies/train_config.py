@@ -56,6 +56,9 @@ class TrainConfig:
     learner: str | None = None
     """Where update rounds run while the envs step: "process" (a spawned learner process; the default on the CPU:
     the env, acting and the update no longer share one GIL) or "thread" (the default on CUDA). See ``learner.py``."""
+    eval_videos: str = "none"
+    """MP4s of the first successful and the first failed evaluation episode, linked from the checkpoint's card:
+    "none", "final" (the last evaluation) or "all" (every one; rendering costs ~0.15 s per frame on a CPU)."""
     eval_envs: int = 2
     """Evaluation episodes run in this many parallel env processes (1: in the training process)."""
     threads: int | None = None
@@ -80,6 +83,8 @@ class TrainConfig:
         for name in ("steps", "eval_every", "eval_episodes", "num_envs", "max_episode_steps", "eval_envs"):
             if getattr(self, name) < (0 if name == "eval_episodes" else 1):
                 raise PolicyConfigError(f"{name} must be positive, got {getattr(self, name)}")
+        if self.eval_videos not in ("none", "final", "all"):
+            raise PolicyConfigError(f"eval_videos must be none, final or all, got {self.eval_videos!r}")
         if self.learner not in (None, "thread", "process"):
             raise PolicyConfigError(f"learner must be thread or process, got {self.learner!r}")
         if self.threads is not None and self.threads < 1:

@@ -44,6 +44,7 @@ from gpayn_policies.policy_obs import PolicyObservation
 from gpayn_policies.run import METRICS_CSV, METRICS_JSONL, Run
 from gpayn_policies.threads import configure_threads
 from gpayn_policies.train_config import TrainConfig
+from gpayn_policies.videos import evaluation_videos
 
 log = logging.getLogger(__name__)
 
@@ -255,7 +256,11 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
                     timing["update_wait"] += time.perf_counter() - tic
                     metrics = learner.metrics
                     tic = time.perf_counter()
-                    ev = evaluate_policy(run.agent, eval_envs, cfg.eval_episodes, eval_obs)
+                    final = run.step >= cfg.steps
+                    record = cfg.is_grasp_env and (cfg.eval_videos == "all" or (cfg.eval_videos == "final" and final))
+                    ev = evaluate_policy(run.agent, eval_envs, cfg.eval_episodes, eval_obs, record=record)
+                    videos = evaluation_videos(ev, cfg.object, cfg.generator, cfg.max_episode_steps,
+                                               out / ".videos") if record else None
                     timing["eval"] += time.perf_counter() - tic
                     row = {"step": run.step, "updates": run.agent.num_updates, "success_rate": ev.success_rate,
                            "ci_low": ev.ci_low, "ci_high": ev.ci_high, "mean_length": ev.mean_length,
@@ -269,7 +274,7 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
                     run.record(row, _title(cfg))
                     bar.write(f"step {run.step}: eval success {ev.success_rate:.2f} [{ev.ci_low:.2f}, {ev.ci_high:.2f}]"
                               f" over {ev.episodes}, mean length {ev.mean_length:.0f}, {sps:.0f} steps/s")
-                    ckpt = run.save(ev.to_dict())
+                    ckpt = run.save(ev.to_dict(), videos)
                     next_eval += cfg.eval_every
                     if run.step < cfg.steps:  # restart the episodes from seeds, as a resume from this checkpoint does
                         raw, _ = envs.reset(seed=_episode_seeds(cfg, run.step))

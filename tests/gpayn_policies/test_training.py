@@ -297,3 +297,22 @@ def test_diagnose_reports_outcomes_drift_and_actions(demos: Path, tmp_path: Path
     assert row[0]["cause"] in {"ik_failure", "timeout", "moved_object", "fell", "success"}
     assert len(row[0]["mean_abs_action"]) == 15 and len(row[0]["drift_m"]) == 3
     assert diagnose([str(tmp_path)]) == 2  # not a checkpoint folder
+
+
+def test_final_evaluation_videos_are_written_and_linked_from_the_card(demos: Path, tmp_path: Path) -> None:
+    import av
+
+    out = tmp_path / "run"
+    assert train_main(["--method", "sac", "--steps", "20", "--eval-every", "20", "--eval-episodes", "2",
+                       "--output", str(out), "--eval-videos", "final", *TINY]) == 0
+    ckpt = (out / "checkpoints" / "last").resolve()
+    videos = sorted((ckpt / "videos").glob("*.mp4"))
+    assert videos and all(v.name.startswith(("success_seed", "failure_seed")) for v in videos)
+    card = (ckpt / "README.md").read_text()
+    assert all(f"videos/{v.name}" in card for v in videos)
+    with av.open(str(videos[0])) as c:
+        assert sum(1 for _ in c.decode(c.streams.video[0])) > 1
+    from gpayn_policies.evaluate import main as evaluate
+
+    assert evaluate([str(ckpt), "--episodes", "2", "--no-strip", "--video", "--out", str(tmp_path / "ev")]) == 0
+    assert sorted(p.name for p in (tmp_path / "ev" / "videos").glob("*.mp4"))
