@@ -28,6 +28,9 @@ class EnvConfig:
     encode_clip: bool = True
     """Vision mode: encode CLIP inside the env. False returns the head image (``image``) instead of ``flare``, so a
     vector of envs can encode all images in one batched forward on the training device (``envs.vector``)."""
+    rotation: bool = True
+    """The policy commands wrist rotation (action dims 3-5, the paper's 15-D action). False: a 12-D action without
+    them, rotation deltas fixed at 0 as in every scripted demonstration (not the paper's; ``docs/learning.md``)."""
     reward: str = "paper"
     """``paper``: -1 on every non-success end, IK failure included; ``reference``: IK failure ends with the shaped
     reward and no penalty, as the reference code (``envs.reward.REWARD_VARIANTS``)."""

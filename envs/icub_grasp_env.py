@@ -47,6 +47,13 @@ def _action_scale() -> np.ndarray:
 ACTION_SCALE = _action_scale()
 """Policy action [-1, 1] times this = physical delta [m, rad, actuator units]."""
 
+ROTATION_DIMS = (3, 4, 5)
+
+
+def active_action_dims(rotation: bool = True) -> np.ndarray:
+    """Indices of the full action that a policy sets: all 15, or without the wrist rotation deltas."""
+    return np.array([i for i in range(C.ACTION_DIM) if rotation or i not in ROTATION_DIMS])
+
 
 class ICubGraspEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": int(1 / (C.TIMESTEP * C.N_SUBSTEPS))}
@@ -60,14 +67,15 @@ class ICubGraspEnv(gym.Env):
     def __init__(self, object: str = "004_sugar_box", grasp_generator: str = "true_pose", obs_mode: str = "state",
                  include_images: bool = False, render_mode: str | None = None, seed: int | None = None,
                  max_episode_steps: int = C.MAX_EPISODE_STEPS, clip_weights: str | None = None,
-                 clip_device: str = "cpu", reward: str = "paper", encode_clip: bool = True) -> None:
+                 clip_device: str = "cpu", reward: str = "paper", encode_clip: bool = True,
+                 rotation: bool = True) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"unknown render_mode {render_mode!r}; valid choices: None, 'rgb_array'")
         self.config = EnvConfig(object=object, grasp_generator=grasp_generator,
                                 obs_mode=obs_mode,  # type: ignore[arg-type]
                                 include_images=include_images, max_episode_steps=max_episode_steps,
                                 clip_weights=clip_weights, clip_device=clip_device,
-                                reward=reward, encode_clip=encode_clip)
+                                reward=reward, encode_clip=encode_clip, rotation=rotation)
         self.render_mode = render_mode
         self.object = get_object(object)
         self.model = build_scene(self.object)
@@ -84,7 +92,9 @@ class ICubGraspEnv(gym.Env):
 
             self.clip = ClipEncoder(clip_weights, clip_device)
             self.flare = FlareStack()
-        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(C.ACTION_DIM,), dtype=np.float32)
+        self.action_dims = active_action_dims(rotation)
+        """The dims of the full 15-D action the policy sets (all of them unless ``rotation=False``)."""
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(len(self.action_dims),), dtype=np.float32)
         self.observation_space = self._make_observation_space()
         self.proposal: GraspProposal | None = None
         self._seed = seed
@@ -321,7 +331,8 @@ class ICubGraspEnv(gym.Env):
     def step(self, action: np.ndarray):
         if self.proposal is None:
             raise GpaynError("call reset() before step()")
-        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        a = np.zeros(C.ACTION_DIM)
+        a[self.action_dims] = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
         ik_failed = self._apply(a * ACTION_SCALE)
         self.steps += 1
         out, touch = self._outcome(ik_failed)

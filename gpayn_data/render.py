@@ -45,6 +45,8 @@ class StoredEpisode:
     recorded_with: str
     label: str = ""
     """Caption of the video (default "episode <index>")."""
+    rotation: bool = True
+    """Whether ``actions`` include the wrist rotation dims (the env's ``rotation`` option)."""
 
 
 def load_episode(root: Path, index: int) -> StoredEpisode:
@@ -85,7 +87,7 @@ def replay(ep: StoredEpisode, on_frame: Hook | None = None) -> dict:
     from gpayn_data.metadata import code_version
 
     env = ICubGraspEnv(object=ep.object, grasp_generator=ep.generator, obs_mode="state",
-                       max_episode_steps=ep.max_episode_steps)
+                       max_episode_steps=ep.max_episode_steps, rotation=ep.rotation)
     try:
         obs, info = env.reset(seed=ep.seed)
         for t, action in enumerate(ep.actions):

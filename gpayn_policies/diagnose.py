@@ -36,7 +36,7 @@ def policy_episodes(checkpoint: Path, episodes: int, seed: int) -> list[dict]:
         raise GpaynError("diagnose runs state-observation policies only")
     env = ICubGraspEnv(object=train_cfg["object"], grasp_generator=train_cfg["generator"], obs_mode="state",
                        max_episode_steps=train_cfg.get("max_episode_steps", 2000),
-                       reward=train_cfg.get("reward", "paper"))
+                       reward=train_cfg.get("reward", "paper"), rotation=train_cfg.get("rotation", True))
     out = []
     try:
         for k in range(episodes):

@@ -68,6 +68,8 @@ def build_config(argv: list[str] | None):  # noqa: ANN201
         ap.add_argument(flag, type=str if typ is not int and typ is not float else typ, default=None,
                         help=text.format(methods=", ".join(available())))
     ap.add_argument("--resume", action="store_true", help="continue the run in --output from its last checkpoint")
+    ap.add_argument("--no-rotation", action="store_true",
+                    help="12-D action without wrist rotation (fixed at 0, as in every demo); not the paper's")
     ap.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
     a = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO if a.verbose else logging.WARNING,
@@ -86,6 +88,8 @@ def build_config(argv: list[str] | None):  # noqa: ANN201
                 sac["critic_lr"] = sac["alpha_lr"] = sac[key]
     data["sac"] = sac
     data["resume"] = a.resume
+    if a.no_rotation:
+        data["rotation"] = False
     return TrainConfig.from_dict(data)
 
 

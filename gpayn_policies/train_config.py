@@ -56,6 +56,9 @@ class TrainConfig:
     learner: str | None = None
     """Where update rounds run while the envs step: "process" (a spawned learner process; the default on the CPU:
     the env, acting and the update no longer share one GIL) or "thread" (the default on CUDA). See ``learner.py``."""
+    rotation: bool = True
+    """The policy commands wrist rotation (the paper's 15-D action). False: 12-D, rotation fixed at 0 as in every
+    scripted demonstration (``--no-rotation``; not the paper's, see ``docs/learning.md``)."""
     eval_videos: str = "none"
     """MP4s of the first successful and the first failed evaluation episode, linked from the checkpoint's card:
     "none", "final" (the last evaluation) or "all" (every one; rendering costs ~0.15 s per frame on a CPU)."""

@@ -23,6 +23,7 @@ The same loop trains on any Box env (``cfg.env``, e.g. Pendulum-v1), which is ho
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import logging
 import time
@@ -36,8 +37,9 @@ import torch
 from tqdm import tqdm
 
 from envs.make import vector_env
+from gpayn_policies.buffer import Batch
 from gpayn_policies.dataset_buffer import load_transitions
-from gpayn_policies.errors import NonFiniteLossError
+from gpayn_policies.errors import NonFiniteLossError, PolicyConfigError
 from gpayn_policies.evaluation import evaluate_policy
 from gpayn_policies.learner import make_learner
 from gpayn_policies.policy_obs import PolicyObservation
@@ -57,7 +59,7 @@ def env_kwargs(cfg: TrainConfig, render: bool = False) -> dict:
     if not cfg.is_grasp_env:
         return {}
     return {"object": cfg.object, "grasp_generator": cfg.generator, "obs_mode": cfg.obs,
-            "max_episode_steps": cfg.max_episode_steps, "reward": cfg.reward,
+            "max_episode_steps": cfg.max_episode_steps, "reward": cfg.reward, "rotation": cfg.rotation,
             "encode_clip": False, "render_mode": "rgb_array" if render else None}
 
 
@@ -111,10 +113,21 @@ def load_demos(run: Run) -> None:
     cfg = run.cfg
     root = dataset_root(cfg)
     demos = load_transitions(root, mode=cfg.obs, device=run.device)
+    if cfg.is_grasp_env and not cfg.rotation:
+        demos = without_rotation(demos)
     info = {"repo_id": cfg.dataset, "root": str(root), "revision": cfg.dataset_revision,
             "transitions": len(demos), "successful_demo_rate": _demo_success(root)}
     run.place_demos(demos, info)
     log.info("loaded %d demo transitions from %s (%s)", len(demos), root, run.method.demos)
+
+
+def without_rotation(demos: Batch) -> Batch:
+    """The demos with the 12-D action of a ``rotation=False`` env (their rotation deltas are all 0, checked)."""
+    from envs.icub_grasp_env import ROTATION_DIMS, active_action_dims
+
+    if bool(demos.action[:, list(ROTATION_DIMS)].abs().max() > 0):
+        raise PolicyConfigError("these demonstrations rotate the wrist; they cannot train a policy without rotation")
+    return dataclasses.replace(demos, action=demos.action[:, torch.as_tensor(active_action_dims(False))])
 
 
 def _demo_success(root: Path) -> float | None:
@@ -260,7 +273,7 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
                     record = cfg.is_grasp_env and (cfg.eval_videos == "all" or (cfg.eval_videos == "final" and final))
                     ev = evaluate_policy(run.agent, eval_envs, cfg.eval_episodes, eval_obs, record=record)
                     videos = evaluation_videos(ev, cfg.object, cfg.generator, cfg.max_episode_steps,
-                                               out / ".videos") if record else None
+                                               out / ".videos", rotation=cfg.rotation) if record else None
                     timing["eval"] += time.perf_counter() - tic
                     row = {"step": run.step, "updates": run.agent.num_updates, "success_rate": ev.success_rate,
                            "ci_low": ev.ci_low, "ci_high": ev.ci_high, "mean_length": ev.mean_length,

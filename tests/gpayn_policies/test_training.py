@@ -316,3 +316,14 @@ def test_final_evaluation_videos_are_written_and_linked_from_the_card(demos: Pat
 
     assert evaluate([str(ckpt), "--episodes", "2", "--no-strip", "--video", "--out", str(tmp_path / "ev")]) == 0
     assert sorted(p.name for p in (tmp_path / "ev" / "videos").glob("*.mp4"))
+
+
+def test_without_rotation_the_policy_has_a_12_d_action_and_the_demos_fit(demos: Path, tmp_path: Path) -> None:
+    out = tmp_path / "norot"
+    assert train_main(["--method", "gpayn", "--dataset", "local/sugar", "--dataset-root", str(demos), "--steps", "20",
+                       "--eval-every", "20", "--eval-episodes", "1", "--output", str(out), "--no-rotation",
+                       "--eval-videos", "final", *TINY]) == 0
+    agent, config = from_pretrained(out / "checkpoints" / "last")
+    assert config["action_dim"] == 12
+    assert json.loads((out / "train_config.json").read_text())["rotation"] is False
+    assert list((out / "checkpoints" / "last" / "videos").glob("*.mp4"))  # replayed with the 12-D actions
