@@ -1,14 +1,15 @@
-"""``python -m gpayn_policies.experiment``: the paper's Fig.-5 comparison for one object x grasp generator.
+"""``python -m gpayn_policies.experiment``: the paper's Fig.-5 comparison, for one object x grasp generator or a grid.
 
-1. collect the demo dataset (or reuse it: same config and at least the budget's episodes; a hub revision can be
-   given with ``--dataset-revision``), and take the demo pipeline's success rate from it;
-2. train every method with every seed (``--seeds 0,1,2``; ``--parallel`` runs at a time, one process each; a run
-   with a checkpoint is resumed, a finished one skipped);
-3. write ``<out>/``: ``metrics/<method>__seed<k>.csv``, ``comparison.png`` (mean success across seeds with a 95 %
+1. collect each pair's demo dataset once (or reuse it: same config and at least the budget's episodes), as a Dask
+   task, and take the demo pipeline's success rate from it;
+2. train every method (and ``--variant``) with every seed, one Dask task per run (``gpayn_policies/grid.py``: a
+   local cluster on 127.0.0.1 with ``--parallel`` worker processes, or ``--scheduler ADDRESS``); a run with a
+   checkpoint is resumed, a finished one skipped, a failed one retried once and then reported;
+3. write, per pair, ``metrics/<method>__seed<k>.csv``, ``comparison.png`` (mean success across seeds with a 95 %
    band, demo pipeline as a line), ``results.json`` (``gpayn_policies.results``), ``results.md`` /
-   ``results.html`` (final success and the mean of the last 3 evaluations with 95 % intervals across seeds, steps
-   to reach the demo pipeline's success, mean length of successful grasps) and ``cards/``; every artefact names the
-   budget.
+   ``results.html`` and ``cards/``; for a grid (``--object all``, ``--generator all`` or lists) each pair gets its
+   folder and the grid its ``grid.png`` (one panel per pair), ``grid.md`` / ``grid.html`` and one ``results.json``
+   keyed by ``"<object>__<generator>"``. Every artefact names the budget.
 
 Budgets and settings come from ``configs/experiments/<object>__<generator>.yaml`` (``cpu`` or ``paper``).
 """
@@ -22,7 +23,6 @@ import json
 import subprocess
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import yaml
@@ -113,28 +113,142 @@ def _seeds(text: str) -> list[int]:
     return seeds
 
 
+def _pairs(objects: str, generators: str) -> list[tuple[str, str]]:
+    """The (object, generator) pairs asked for: ``all`` or comma-separated lists, each with a config."""
+    have = sorted(tuple(p.stem.split("__")) for p in CONFIG_DIR.glob("*.yaml"))
+    objs = sorted({o for o, _ in have}) if objects == "all" else [x for x in objects.split(",") if x]
+    gens = sorted({g for _, g in have}) if generators == "all" else [x for x in generators.split(",") if x]
+    missing = [f"{o}__{g}" for o in objs for g in gens if (o, g) not in have]
+    if missing or not objs or not gens:
+        raise GpaynError(f"no experiment config for {', '.join(missing) or 'that selection'}; available: "
+                         f"{', '.join(f'{o}__{g}' for o, g in have)}")
+    return [(o, g) for o in objs for g in gens]
+
+
+def write_pair_report(folder: Path, obj: str, generator: str, labels: list[str], seeds: list[int], budget: str,
+                      dataset: dict, cmdline: str, wall_s: float, failed: dict[str, str]) -> dict:
+    """Per-pair artefacts from the run folders (metrics CSVs, cards, results.json/md/html, comparison.png)."""
+    from gpayn_policies.plots import comparison
+    from gpayn_policies.results import build_results, results_table
+
+    (folder / "metrics").mkdir(parents=True, exist_ok=True)
+    (folder / "cards").mkdir(exist_ok=True)
+    histories = {m: {s: _read_history(folder / "runs" / m / f"seed{s}") for s in seeds} for m in labels}
+    for m in labels:
+        for s in seeds:
+            h = histories[m][s]
+            if h:
+                with (folder / "metrics" / f"{m}__seed{s}.csv").open("w", newline="") as f:
+                    w = csv.DictWriter(f, fieldnames=list(h[0]))
+                    w.writeheader()
+                    w.writerows({k: r.get(k) for k in h[0]} for r in h)
+            card = folder / "runs" / m / f"seed{s}" / "checkpoints" / "last" / "README.md"
+            if card.is_file():
+                (folder / "cards" / f"{m}__seed{s}.md").write_text(card.read_text())
+    results = build_results(histories, dataset.get("demo_success", float("nan")),
+                            dataset.get("demo_mean_length", float("nan")), budget)
+    (folder / "results.json").write_text(json.dumps(results, indent=1))
+    label = "CPU budget (reduced: state obs, 2x256 nets, short runs)" if budget == "cpu" else "paper budget"
+    comparison(results, folder / "comparison.png", f"{obj} / {generator}\n{label}, seeds {seeds}")
+    table = results_table(results)
+    md = (f"# {obj} / {generator} — {budget} budget\n\n`{cmdline}`\n\nseeds {seeds}; wall-clock "
+          f"{wall_s / 60:.1f} min; {dataset.get('episodes', '?')} demos; failed runs: {failed or 'none'}\n\n"
+          f"{table}\n\n![comparison](comparison.png)\n")
+    (folder / "results.md").write_text(md)
+    (folder / "results.html").write_text(_html(f"{obj} / {generator} — {budget} budget", cmdline, table,
+                                               folder / "comparison.png", f"seeds {seeds}; wall-clock "
+                                               f"{wall_s / 60:.1f} min"))
+    print(table)
+    return results
+
+
+def _html(title: str, cmdline: str, table: str, png: Path, note: str) -> str:
+    data = base64.b64encode(png.read_bytes()).decode()
+    rows = "".join(f"<tr>{''.join(f'<td>{c.strip()}</td>' for c in r.strip('|').split('|'))}</tr>"
+                   for r in table.splitlines() if r.startswith("|") and not r.startswith("|---"))
+    return (f"<html><head><meta charset='utf-8'><title>{title}</title></head><body><h1>{title}</h1>"
+            f"<p><code>{cmdline}</code></p><p>{note}</p><table border='1'>{rows}</table>"
+            f"<img src='data:image/png;base64,{data}'/></body></html>")
+
+
+def write_grid_report(out: Path, pairs: list[tuple[str, str]], results: dict[str, dict], budget: str, cmdline: str,
+                      wall_s: float, failed: dict[str, str]) -> None:
+    """The grid's ``results.json`` (per-pair results under "<object>__<generator>"), ``grid.png``, ``grid.md/html``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from gpayn_policies.plots import comparison
+    from gpayn_policies.results import LAST_K
+
+    (out / "results.json").write_text(json.dumps(results, indent=1))
+    objs = sorted({o for o, _ in pairs})
+    gens = sorted({g for _, g in pairs})
+    fig, axes = plt.subplots(len(objs), len(gens), figsize=(6 * len(gens), 3.8 * len(objs)), squeeze=False)
+    for i, o in enumerate(objs):
+        for j, g in enumerate(gens):
+            key = f"{o}__{g}"
+            if key in results:
+                comparison(results[key], None, f"{o} / {g}", ax=axes[i][j])
+            else:
+                axes[i][j].axis("off")
+    fig.suptitle(f"success rate vs env steps, {budget} budget (mean across seeds, 95 % band)")
+    fig.tight_layout()
+    fig.savefig(out / "grid.png", dpi=90)
+    plt.close(fig)
+    lines = [f"| pair | method | seeds | final success | mean of last {LAST_K} | steps to reach demo success, per "
+             "seed | mean successful grasp length |", "|---|---|---|---|---|---|---|"]
+    for key, r in results.items():
+        for name, m in r["methods"].items():
+            s = m["summary"]
+            if not s["seeds"]:
+                lines.append(f"| {key} | {name} | 0 | | | | |")
+                continue
+            lo, hi = s["final_success_ci95"]
+            reach = ", ".join("never" if x is None else str(x) for x in s["steps_to_demo_success"])
+            length = "-" if s["mean_length_success_last"] is None else f"{s['mean_length_success_last']:.0f}"
+            lines.append(f"| {key} | {name} | {s['seeds']} | {s['final_success_mean']:.2f} [{lo:.2f}, {hi:.2f}] | "
+                         f"{s[f'last{LAST_K}_success_mean']:.2f} | {reach} | {length} |")
+        dl = r.get("demo_mean_length")
+        lines.append(f"| {key} | demo pipeline | | {r['demo_success']:.2f} | | | "
+                     f"{'-' if dl is None else f'{dl:.0f}'} |")
+    table = "\n".join(lines)
+    note = f"{len(results)} pairs; wall-clock {wall_s / 60:.1f} min; failed runs: {failed or 'none'}"
+    (out / "grid.md").write_text(f"# Grid — {budget} budget\n\n`{cmdline}`\n\n{note}\n\n{table}\n\n"
+                                 "![grid](grid.png)\n")
+    (out / "grid.html").write_text(_html(f"Grid — {budget} budget", cmdline, table, out / "grid.png", note))
+    print(table)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m gpayn_policies.experiment", description=__doc__.splitlines()[0])
-    ap.add_argument("--object", default="004_sugar_box", help="YCB object (a configs/experiments/ pair)")
-    ap.add_argument("--generator", default="superquadric", help="grasp generator: superquadric or vgn")
+    ap.add_argument("--object", default="004_sugar_box",
+                    help="YCB object, comma-separated objects, or all (each object x generator needs a config)")
+    ap.add_argument("--generator", default="superquadric",
+                    help="grasp generator: superquadric, vgn, a comma-separated list, or all")
     ap.add_argument("--methods", default="gpayn,sac,oerld,awac", help="comma-separated registered methods")
     ap.add_argument("--variant", action="append", default=[], metavar="LABEL=METHOD:key=value,...",
                     help="also run METHOD with these config fields, shown as LABEL (repeatable; for ablations), e.g. "
                          "gpayn_ln=gpayn:critic_layer_norm=true")
-    ap.add_argument("--budget", default="cpu", help="cpu (reduced, 2 CPU cores) or paper (one GPU)")
+    ap.add_argument("--budget", default="cpu", help="cpu (reduced, 2 CPU cores) or paper (one GPU per run)")
     ap.add_argument("--seeds", default=None, help="comma-separated training seeds, e.g. 0,1,2 (default: the config's)")
     ap.add_argument("--out", type=Path, default=None,
-                    help="output folder (default outputs/experiments/<pair>__<budget>)")
-    ap.add_argument("--parallel", type=int, default=None, help="training runs at the same time (default: the budget's)")
+                    help="output folder (default outputs/experiments/<pair>__<budget>, or grid__<budget> for a grid)")
+    ap.add_argument("--parallel", type=int, default=None,
+                    help="runs at a time on the local cluster (default: the budget's); ignored with --scheduler")
+    ap.add_argument("--scheduler", default=None,
+                    help="address of a running Dask scheduler (e.g. tcp://10.0.0.5:8786); default: a local cluster")
     ap.add_argument("--steps", type=int, default=None, help="override the budget's env steps per run")
     ap.add_argument("--eval-every", type=int, default=None, help="override the budget's evaluation interval")
     ap.add_argument("--eval-episodes", type=int, default=None, help="override the budget's episodes per evaluation")
     ap.add_argument("--demo-episodes", type=int, default=None, help="override the budget's demo dataset size")
     a = ap.parse_args(argv)
     try:
-        exp = load_experiment(a.object, a.generator, a.budget)
         from gpayn_policies.methods import available
 
+        pairs = _pairs(a.object, a.generator)
+        exps = {f"{o}__{g}": load_experiment(o, g, a.budget) for o, g in pairs}
         methods = [m for m in a.methods.split(",") if m]
         variants = {label: (method, fields) for label, method, fields in map(parse_variant, a.variant)}
         bad = sorted((set(methods) | {m for m, _ in variants.values()}) - set(available()))
@@ -143,88 +257,72 @@ def main(argv: list[str] | None = None) -> int:
         clash = sorted(set(variants) & set(available()))
         if clash:
             raise GpaynError(f"--variant labels {clash} are method names; pick other labels")
-        methods += [v for v in variants if v not in methods]
-        seeds = _seeds(a.seeds) if a.seeds is not None else [int(exp.get("seed", 0))]
+        labels = methods + [v for v in variants if v not in methods]
+        first = next(iter(exps.values()))
+        seeds = _seeds(a.seeds) if a.seeds is not None else [int(first.get("seed", 0))]
         for flag in ("steps", "eval_every", "eval_episodes", "demo_episodes", "parallel"):
             if getattr(a, flag) is not None and getattr(a, flag) < 1:
                 raise GpaynError(f"--{flag.replace('_', '-')} must be >= 1, got {getattr(a, flag)}")
     except GpaynError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    b = exp["budgets"][a.budget]
+    from gpayn_policies.grid import RunSpec, run_grid, start_client
+
+    single = len(pairs) == 1
+    out = a.out or Path("outputs/experiments") / (f"{pairs[0][0]}__{pairs[0][1]}__{a.budget}" if single
+                                                  else f"grid__{a.budget}")
+    pair_dirs = {f"{o}__{g}": out if single else out / f"{o}__{g}" for o, g in pairs}
     overrides = {k: getattr(a, k) for k in ("steps", "eval_every", "eval_episodes") if getattr(a, k) is not None}
-    b = {**b, "train": {**b["train"], **overrides}}
-    demo_episodes = a.demo_episodes or b["demo_episodes"]
-    out = a.out or Path("outputs/experiments") / f"{a.object}__{a.generator}__{a.budget}"
-    (out / "metrics").mkdir(parents=True, exist_ok=True)
-    (out / "cards").mkdir(exist_ok=True)
+    budgets, datasets, runs = {}, {}, []
+    for o, g in pairs:
+        key = f"{o}__{g}"
+        b = exps[key]["budgets"][a.budget]
+        b = budgets[key] = {**b, "train": {**b["train"], **overrides}}
+        data_root = Path("datasets/local") / key
+        datasets[key] = {"obj": o, "generator": g, "episodes": a.demo_episodes or b["demo_episodes"],
+                         "processes": b.get("workers", 1), "seed": int(exps[key].get("seed", 0)),
+                         "root": str(data_root), "clip": b["train"].get("obs") == "vision"}
+        for seed in seeds:
+            for label in labels:
+                method, fields = variants.get(label, (label, {}))
+                spec = RunSpec(o, g, label, seed, {})
+                folder = spec.folder(pair_dirs)
+                runs.append(RunSpec(o, g, label, seed, train_config(b, method, o, g, seed, a.budget, folder,
+                                                                    data_root, fields)))
+    gpu = a.budget == "paper"
+    slots = a.parallel or max(b.get("parallel_methods", 1) for b in budgets.values())
     t0 = time.time()
-    data_root = Path("datasets/local") / f"{a.object}__{a.generator}"
-    ensure_dataset(a.object, a.generator, demo_episodes, b.get("workers", 1), int(exp.get("seed", 0)), data_root,
-                   clip=b["train"].get("obs") == "vision")
-    from gpayn_data.metadata import episodes
-
-    eps = episodes(root=data_root)
-    demo_rate = float(eps["success"].mean())
-    demo_len = float(eps.loc[eps["success"].astype(bool), "length"].mean()) if eps["success"].any() else float("nan")
-    collect_s = time.time() - t0
-    jobs = [(m, s) for s in seeds for m in methods]
-
-    def run_one(job: tuple[str, int]) -> int:
-        label, seed = job
-        method, fields = variants.get(label, (label, {}))
-        run = out / "runs" / label / f"seed{seed}"
-        cfg = train_config(b, method, a.object, a.generator, seed, a.budget, run, data_root, fields)
-        run.mkdir(parents=True, exist_ok=True)
-        cfg_path = run / "experiment_train.yaml"
-        cfg_path.write_text(yaml.safe_dump(cfg))
-        cmd = [sys.executable, "-m", "gpayn_policies.train", "--config", str(cfg_path)]
-        if (run / "checkpoints" / "last").exists():
-            cmd.append("--resume")
-        with (run / "train.log").open("a") as log:
-            code = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT).returncode
-        print(f"  {label} seed {seed}: exit {code} ({(time.time() - t0) / 60:.1f} min)", flush=True)
-        return code
-
-    print(f"{len(jobs)} runs ({', '.join(methods)} x seeds {seeds}), {a.parallel or b.get('parallel_methods', 1)} "
-          "at a time", flush=True)
-    with ThreadPoolExecutor(max_workers=a.parallel or b.get("parallel_methods", 1)) as pool:
-        codes = dict(zip(jobs, pool.map(run_one, jobs), strict=True))
-    histories = {m: {s: _read_history(out / "runs" / m / f"seed{s}") for s in seeds} for m in methods}
-    for (m, s), h in ((k, histories[k[0]][k[1]]) for k in jobs):
-        if h:
-            with (out / "metrics" / f"{m}__seed{s}.csv").open("w", newline="") as f:
-                w = csv.DictWriter(f, fieldnames=list(h[0]))
-                w.writeheader()
-                w.writerows({k: r.get(k) for k in h[0]} for r in h)
-        card = out / "runs" / m / f"seed{s}" / "checkpoints" / "last" / "README.md"
-        if card.is_file():
-            (out / "cards" / f"{m}__seed{s}.md").write_text(card.read_text())
-    from gpayn_policies.plots import comparison
-    from gpayn_policies.results import build_results, results_table
-
-    results = build_results(histories, demo_rate, demo_len, a.budget)
-    (out / "results.json").write_text(json.dumps(results, indent=1))
-    label = "CPU budget (reduced: state obs, 2x256 nets, short runs)" if a.budget == "cpu" else "paper budget"
-    comparison(results, out / "comparison.png", f"{a.object} / {a.generator}\n{label}, seeds {seeds}")
+    try:
+        client = start_client(a.scheduler, slots, gpu)
+    except (GpaynError, OSError, TimeoutError) as exc:
+        print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    where = a.scheduler or f"a local Dask cluster on 127.0.0.1 with {slots} worker process{'es' * (slots > 1)}"
+    print(f"{len(runs)} runs ({', '.join(labels)} x seeds {seeds} x {len(pairs)} pair{'s' * (len(pairs) > 1)}) "
+          f"on {where}", flush=True)
+    try:
+        outcome = run_grid(client, runs, datasets, pair_dirs, gpu, progress=lambda m: print(m, flush=True))
+    finally:
+        cluster = getattr(client, "cluster", None)
+        client.close()
+        if cluster is not None and not a.scheduler:
+            cluster.close()
     wall = time.time() - t0
-    table = results_table(results)
     cmdline = "python -m gpayn_policies.experiment " + " ".join(argv if argv is not None else sys.argv[1:])
-    failed = {f"{m}/seed{s}": c for (m, s), c in codes.items() if c != 0}
-    md = (f"# {a.object} / {a.generator} — {a.budget} budget\n\n`{cmdline}`\n\nseeds {seeds}; wall-clock "
-          f"{wall / 60:.1f} min (demo collection {collect_s / 60:.1f} min, {len(eps)} demos); failed runs: "
-          f"{failed or 'none'}\n\n{table}\n\n![comparison](comparison.png)\n")
-    (out / "results.md").write_text(md)
-    png = base64.b64encode((out / "comparison.png").read_bytes()).decode()
-    html_rows = "".join(f"<tr>{''.join(f'<td>{c.strip()}</td>' for c in r.strip('|').split('|'))}</tr>"
-                        for r in table.splitlines()[2:] if not r.startswith("|---"))
-    (out / "results.html").write_text(
-        f"<html><head><meta charset='utf-8'><title>{a.object} / {a.generator}</title></head><body>"
-        f"<h1>{a.object} / {a.generator} — {a.budget} budget</h1><p><code>{cmdline}</code></p>"
-        f"<p>seeds {seeds}; wall-clock {wall / 60:.1f} min</p><table border='1'>{html_rows}</table>"
-        f"<img src='data:image/png;base64,{png}'/></body></html>")
-    print(table)
-    print(f"wrote {out}/results.md, results.html, results.json, comparison.png ({wall / 60:.1f} min)")
+    failed = {f"{s.pair}/{s.label}/seed{s.seed}": err for s, err in outcome.failed.items()}
+    results = {}
+    for o, g in pairs:
+        key = f"{o}__{g}"
+        if "error" in outcome.datasets.get(key, {}):
+            print(f"{key}: demo collection failed: {outcome.datasets[key]['error']}", file=sys.stderr)
+            continue
+        results[key] = write_pair_report(pair_dirs[key], o, g, labels, seeds, a.budget, outcome.datasets[key],
+                                         cmdline, wall, {k: v for k, v in failed.items() if k.startswith(key)})
+    if not single:
+        write_grid_report(out, pairs, results, a.budget, cmdline, wall, failed)
+    for name, err in failed.items():
+        print(f"failed: {name}: {err}", file=sys.stderr)
+    print(f"wrote {out} ({wall / 60:.1f} min)")
     return 0 if not failed else 1
 
 

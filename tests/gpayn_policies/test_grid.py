@@ -1,0 +1,65 @@
+"""The experiment grid on a real local Dask cluster: two pairs, a failing run reported while the others finish,
+and the same command again skips what is done."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from gpayn_policies.experiment import _pairs
+from gpayn_policies.grid import finished
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+
+
+def _grid(out: Path, data: Path) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "gpayn_policies.experiment", "--object", "004_sugar_box", "--generator",
+           "superquadric,vgn", "--methods", "sac", "--variant", "broken=sac:batch_size=0", "--seeds", "0",
+           "--budget", "cpu", "--steps", "20", "--eval-every", "20", "--eval-episodes", "1", "--demo-episodes", "1",
+           "--parallel", "2", "--out", str(out)]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=data)
+
+
+@pytest.fixture(scope="module")
+def grid(tmp_path_factory) -> tuple[Path, Path, subprocess.CompletedProcess]:
+    work = tmp_path_factory.mktemp("grid")
+    (work / "datasets").mkdir()  # the demo datasets go to ./datasets/local/<pair>, here under tmp
+    out = work / "out"
+    return work, out, _grid(out, work)
+
+
+def test_a_grid_runs_every_pair_and_reports_the_failed_run(grid) -> None:
+    work, out, proc = grid
+    assert proc.returncode == 1, proc.stderr[-3000:]  # one variant cannot run: reported, not fatal
+    assert "failed: 004_sugar_box__vgn/broken/seed0" in proc.stderr and "batch_size must be > 0" in proc.stderr
+    results = json.loads((out / "results.json").read_text())
+    assert set(results) == {"004_sugar_box__superquadric", "004_sugar_box__vgn"}
+    for pair, r in results.items():
+        assert r["methods"]["sac"]["seeds"]["0"]["steps"] == [20]
+        assert 0.0 <= r["demo_success"] <= 1.0
+        assert finished(out / pair / "runs" / "sac" / "seed0", 20)
+        assert (out / pair / "comparison.png").is_file() and (out / pair / "results.md").is_file()
+    for name in ("grid.png", "grid.md", "grid.html"):
+        assert (out / name).stat().st_size > 0
+    assert "| 004_sugar_box__vgn | sac | 1 |" in (out / "grid.md").read_text()
+    assert "runs finished" in proc.stdout  # progress lines
+
+
+def test_the_same_command_again_skips_finished_runs(grid) -> None:
+    work, out, _ = grid
+    again = _grid(out, work)
+    assert "4 runs: 2 already finished, 2 to run" in again.stdout
+
+
+def test_pairs_all_and_unknown() -> None:
+    assert len(_pairs("all", "all")) == 10
+    assert _pairs("004_sugar_box", "all") == [("004_sugar_box", "superquadric"), ("004_sugar_box", "vgn")]
+    from envs.errors import GpaynError
+
+    with pytest.raises(GpaynError, match="no experiment config for 999_box__vgn"):
+        _pairs("999_box", "vgn")
