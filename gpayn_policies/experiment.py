@@ -88,18 +88,35 @@ def _read_history(run: Path) -> list[dict]:
     return [json.loads(x) for x in path.read_text().splitlines()] if path.is_file() else []
 
 
+def _split_fields(spec: str) -> list[str]:
+    """Split ``a=1,b=[2,3]`` at the commas outside brackets."""
+    items, depth, cur = [], 0, ""
+    for ch in spec:
+        depth += {"[": 1, "(": 1, "{": 1, "]": -1, ")": -1, "}": -1}.get(ch, 0)
+        if ch == "," and depth == 0:
+            items.append(cur)
+            cur = ""
+        else:
+            cur += ch
+    return [x for x in [*items, cur] if x]
+
+
 def parse_variant(text: str) -> tuple[str, str, dict]:
-    """``LABEL=METHOD:key=value,key=value`` -> (label, method, fields); values are read as YAML (1e-3, true, ...)."""
+    """``LABEL=METHOD:key=value,key=value`` -> (label, method, fields); values are read as YAML (1e-3, true,
+    [64,64], ...)."""
     label, sep, rest = text.partition("=")
     method, _, spec = rest.partition(":")
     if not sep or not label or not method or "/" in label:
         raise GpaynError(f"--variant must look like LABEL=METHOD:key=value,key=value, got {text!r}")
     fields = {}
-    for item in filter(None, spec.split(",")):
+    for item in _split_fields(spec):
         key, eq, value = item.partition("=")
         if not eq or not key:
             raise GpaynError(f"--variant field {item!r} must be key=value (in {text!r})")
-        fields[key.strip()] = yaml.safe_load(value)
+        try:
+            fields[key.strip()] = yaml.safe_load(value)
+        except yaml.YAMLError:
+            raise GpaynError(f"--variant value {value!r} of {key!r} is not valid YAML (in {text!r})") from None
     return label, method, fields
 
 

@@ -15,6 +15,7 @@ The workers must see the same checkout and output folder (a shared file system o
 from __future__ import annotations
 
 import ctypes
+import fcntl
 import json
 import signal
 import subprocess
@@ -94,14 +95,20 @@ def train_task(config: dict, run: str, dataset: dict | None = None) -> dict:
     after the collection. Raises ``RunFailed`` with the log's last lines on a non-zero exit."""
     folder = Path(run)
     folder.mkdir(parents=True, exist_ok=True)
-    cfg_path = folder / "experiment_train.yaml"
-    cfg_path.write_text(yaml.safe_dump(config))
-    cmd = [sys.executable, "-m", "gpayn_policies.train", "--config", str(cfg_path)]
-    if (folder / "checkpoints" / "last").exists():
-        cmd.append("--resume")
     t0 = time.time()
-    with (folder / "train.log").open("a") as log:
-        code = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, preexec_fn=_die_with_parent).returncode
+    # One training process per run folder: a task left running by a killed driver (a scheduler lets running tasks
+    # finish) holds the lock; the same run submitted again waits for it and then finds it finished.
+    with (folder / ".lock").open("w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if finished(folder, int(config["steps"])):
+            return {"run": run, "seconds": 0.0}
+        cfg_path = folder / "experiment_train.yaml"
+        cfg_path.write_text(yaml.safe_dump(config))
+        cmd = [sys.executable, "-m", "gpayn_policies.train", "--config", str(cfg_path)]
+        if (folder / "checkpoints" / "last").exists():
+            cmd.append("--resume")
+        with (folder / "train.log").open("a") as log:
+            code = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, preexec_fn=_die_with_parent).returncode
     if code != 0:
         tail = [x for x in (folder / "train.log").read_text().splitlines() if x.strip() and "step/s" not in x][-3:]
         raise RunFailed(f"{folder}: training exited with code {code}: {' | '.join(tail)}")

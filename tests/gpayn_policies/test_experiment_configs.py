@@ -42,6 +42,7 @@ def test_a_variant_overrides_the_method_config_and_train_fields(tmp_path: Path) 
                                              tmp_path / label, tmp_path / "data", fields))
     assert cfg.sac.critic_layer_norm and cfg.sac.initial_alpha == 0.1 and cfg.reward == "reference"
     assert cfg.sac.hidden_sizes == (256, 256)  # the budget's own settings stay
-    for bad in ("gpayn_ln", "=gpayn:x=1", "a=gpayn:novalue"):
+    assert parse_variant("small=sac:hidden_sizes=[64,64],tau=0.01")[2] == {"hidden_sizes": [64, 64], "tau": 0.01}
+    for bad in ("gpayn_ln", "=gpayn:x=1", "a=gpayn:novalue", "a=gpayn:x=[1"):
         with pytest.raises(GpaynError, match="variant"):
             parse_variant(bad)

@@ -1,5 +1,5 @@
-"""The experiment grid on a real local Dask cluster: two pairs, a failing run reported while the others finish,
-and the same command again skips what is done."""
+"""The experiment grid on a real local Dask cluster: two pairs, a failing run reported while the others finish.
+(Resuming after a killed driver: ``test_grid_cluster.py``.)"""
 
 from __future__ import annotations
 
@@ -48,12 +48,6 @@ def test_a_grid_runs_every_pair_and_reports_the_failed_run(grid) -> None:
         assert (out / name).stat().st_size > 0
     assert "| 004_sugar_box__vgn | sac | 1 |" in (out / "grid.md").read_text()
     assert "runs finished" in proc.stdout  # progress lines
-
-
-def test_the_same_command_again_skips_finished_runs(grid) -> None:
-    work, out, _ = grid
-    again = _grid(out, work)
-    assert "4 runs: 2 already finished, 2 to run" in again.stdout
 
 
 def test_pairs_all_and_unknown() -> None:
