@@ -182,8 +182,11 @@ def run_grid(client, runs: list[RunSpec], datasets: dict[str, dict], pair_dirs: 
                 outcome.failed[spec] = " ".join(str(exc).split())
                 progress(f"  FAILED {spec.pair} {spec.label} seed {spec.seed}: {outcome.failed[spec]}")
         keys = {f.key for f in pending}
-        running = sum(1 for tasks in client.processing().values() for k in tasks if k in keys)
-        slots = max(1, len(client.scheduler_info().get("workers", {})))
+        workers = client.scheduler_info().get("workers", {})
+        # a worker is handed a little more than it can run at once: count at most its threads as running
+        running = sum(min(sum(k in keys for k in tasks), workers.get(w, {}).get("nthreads", 1))
+                      for w, tasks in client.processing().items())
+        slots = max(1, sum(w.get("nthreads", 1) for w in workers.values()))
         eta = ""
         if durations:
             left = (sum(durations) / len(durations)) * (len(pending) / min(slots, max(len(pending), 1)))
