@@ -64,8 +64,10 @@ class ReplayBuffer:
         self.action_dim = action_dim
         self.device = torch.device(device)
         self.keep_demos = keep_demos
-        self.obs = torch.zeros(capacity, obs_dim, dtype=obs_dtype, device=self.device)
-        self.next_obs = torch.zeros(capacity, obs_dim, dtype=obs_dtype, device=self.device)
+        # empty, not zeros: only written rows are ever read, and untouched pages of a 1M x 2583 buffer (20 GB in
+        # fp32) then cost no memory until the run fills them
+        self.obs = torch.empty(capacity, obs_dim, dtype=obs_dtype, device=self.device)
+        self.next_obs = torch.empty(capacity, obs_dim, dtype=obs_dtype, device=self.device)
         self.action = torch.zeros(capacity, action_dim, dtype=torch.float32, device=self.device)
         self.reward = torch.zeros(capacity, dtype=torch.float32, device=self.device)
         self.terminated = torch.zeros(capacity, dtype=torch.bool, device=self.device)

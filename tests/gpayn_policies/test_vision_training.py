@@ -75,6 +75,7 @@ def test_tiny_vision_gpayn_run_trains_and_checkpoints(tmp_path: Path) -> None:
     assert train(["--method", "gpayn", "--obs", "vision", "--dataset", "local/clip", "--dataset-root", str(root),
                   "--generator", "true_pose", "--steps", "12", "--eval-every", "12", "--eval-episodes", "1",
                   "--max-episode-steps", "8", "--hidden", "16,16", "--batch-size", "16", "--train-freq", "4",
+                  "--buffer-size", "1000",
                   "--output", str(out), "--budget", "custom"]) == 0
     row = json.loads((out / "metrics.jsonl").read_text().splitlines()[-1])
     assert row["step"] == 12 and row["updates"] == 3 and row["mean_length"] == 8
