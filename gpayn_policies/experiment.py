@@ -256,6 +256,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="runs at a time on the local cluster (default: the budget's); ignored with --scheduler")
     ap.add_argument("--scheduler", default=None,
                     help="address of a running Dask scheduler (e.g. tcp://10.0.0.5:8786); default: a local cluster")
+    ap.add_argument("--report-only", action="store_true",
+                    help="train nothing: write the reports from the runs on disk so far (e.g. while a grid runs)")
     ap.add_argument("--steps", type=int, default=None, help="override the budget's env steps per run")
     ap.add_argument("--eval-every", type=int, default=None, help="override the budget's evaluation interval")
     ap.add_argument("--eval-episodes", type=int, default=None, help="override the budget's episodes per evaluation")
@@ -309,28 +311,37 @@ def main(argv: list[str] | None = None) -> int:
     gpu = a.budget == "paper"
     slots = a.parallel or max(b.get("parallel_methods", 1) for b in budgets.values())
     t0 = time.time()
-    try:
-        client = start_client(a.scheduler, slots, gpu)
-    except (GpaynError, OSError, TimeoutError) as exc:
-        print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
-        return 2
-    where = a.scheduler or f"a local Dask cluster on 127.0.0.1 with {slots} worker process{'es' * (slots > 1)}"
-    print(f"{len(runs)} runs ({', '.join(labels)} x seeds {seeds} x {len(pairs)} pair{'s' * (len(pairs) > 1)}) "
-          f"on {where}", flush=True)
-    try:
-        outcome = run_grid(client, runs, datasets, pair_dirs, gpu, progress=lambda m: print(m, flush=True))
-    finally:
-        cluster = getattr(client, "cluster", None)
-        client.close()
-        if cluster is not None and not a.scheduler:
-            cluster.close()
+    if a.report_only:
+        from gpayn_policies.grid import GridOutcome, dataset_summary
+
+        outcome = GridOutcome(datasets={k: dataset_summary(Path(v["root"])) for k, v in datasets.items()
+                                        if (Path(v["root"]) / "meta/info.json").is_file()})
+    else:
+        try:
+            client = start_client(a.scheduler, slots, gpu)
+        except (GpaynError, OSError, TimeoutError) as exc:
+            print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
+            return 2
+        where = a.scheduler or f"a local Dask cluster on 127.0.0.1 with {slots} worker process{'es' * (slots > 1)}"
+        print(f"{len(runs)} runs ({', '.join(labels)} x seeds {seeds} x {len(pairs)} pair{'s' * (len(pairs) > 1)}) "
+              f"on {where}", flush=True)
+        try:
+            outcome = run_grid(client, runs, datasets, pair_dirs, gpu, progress=lambda m: print(m, flush=True))
+        finally:
+            cluster = getattr(client, "cluster", None)
+            client.close()
+            if cluster is not None and not a.scheduler:
+                cluster.close()
     wall = time.time() - t0
     cmdline = "python -m gpayn_policies.experiment " + " ".join(argv if argv is not None else sys.argv[1:])
     failed = {f"{s.pair}/{s.label}/seed{s.seed}": err for s, err in outcome.failed.items()}
     results = {}
     for o, g in pairs:
         key = f"{o}__{g}"
-        if "error" in outcome.datasets.get(key, {}):
+        if key not in outcome.datasets:
+            print(f"{key}: no demo dataset yet", file=sys.stderr)
+            continue
+        if "error" in outcome.datasets[key]:
             print(f"{key}: demo collection failed: {outcome.datasets[key]['error']}", file=sys.stderr)
             continue
         results[key] = write_pair_report(pair_dirs[key], o, g, labels, seeds, a.budget, outcome.datasets[key],

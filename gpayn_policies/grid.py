@@ -80,11 +80,17 @@ def finished(run: Path, steps: int) -> bool:
 def collect_task(obj: str, generator: str, episodes: int, processes: int, seed: int, root: str, clip: bool) -> dict:
     """Collect (or reuse) a pair's demo dataset with ``processes`` collection workers; returns its demo success rate
     and mean successful length."""
-    from gpayn_data.metadata import episodes as episode_table
     from gpayn_policies.experiment import ensure_dataset
 
     ensure_dataset(obj, generator, episodes, processes, seed, Path(root), clip=clip)
-    eps = episode_table(root=Path(root))
+    return dataset_summary(Path(root))
+
+
+def dataset_summary(root: Path) -> dict:
+    """Demo success rate, mean length of the successful demos and the episode count of a dataset."""
+    from gpayn_data.metadata import episodes as episode_table
+
+    eps = episode_table(root=root)
     ok = eps["success"].astype(bool)
     return {"demo_success": float(ok.mean()), "demo_mean_length": float(eps.loc[ok, "length"].mean()) if ok.any()
             else float("nan"), "episodes": len(eps)}

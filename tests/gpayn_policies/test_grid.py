@@ -57,3 +57,18 @@ def test_pairs_all_and_unknown() -> None:
 
     with pytest.raises(GpaynError, match="no experiment config for 999_box__vgn"):
         _pairs("999_box", "vgn")
+
+
+def test_report_only_rewrites_the_reports_without_training(grid, monkeypatch) -> None:
+    from gpayn_policies.experiment import main
+
+    work, out, _ = grid
+    monkeypatch.chdir(work)
+    (out / "results.json").unlink()
+    before = {p: p.stat().st_mtime for p in out.glob("*/runs/*/seed0/metrics.jsonl")}
+    code = main(["--object", "004_sugar_box", "--generator", "superquadric,vgn", "--methods", "sac", "--seeds", "0",
+                 "--budget", "cpu", "--steps", "20", "--report-only", "--out", str(out)])
+    assert code == 0
+    assert set(json.loads((out / "results.json").read_text())) == {"004_sugar_box__superquadric",
+                                                                    "004_sugar_box__vgn"}
+    assert before == {p: p.stat().st_mtime for p in out.glob("*/runs/*/seed0/metrics.jsonl")}
