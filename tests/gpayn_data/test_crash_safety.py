@@ -42,11 +42,15 @@ def reference(tmp_path_factory) -> Path:
     return root
 
 
+REDUCED = os.environ.get("GPAYN_REDUCED") == "1"
+FULL_ONLY = pytest.mark.skipif(REDUCED, reason="GPAYN_REDUCED=1 (CI) runs 3 of the 5 kill points")
+
+
 @pytest.mark.parametrize(("kill_at", "workers"), [
     ("spooled:1", 1),   # the first episode is only in the spool: nothing in the dataset yet
-    ("saved:1", 1),     # LeRobot wrote it, before any finalization
+    pytest.param("saved:1", 1, marks=FULL_ONLY),  # LeRobot wrote it, before any finalization
     ("finalize:1", 1),  # during the first finalization: data footers written, episode metadata not
-    ("saved:4", 1),     # after a finalization, in the middle of the next segment
+    pytest.param("saved:4", 1, marks=FULL_ONLY),  # after a finalization, in the middle of the next segment
     ("saved:2@shard-001", 2),  # one worker of a --workers 2 run
 ])
 def test_resume_after_a_hard_kill_equals_an_uninterrupted_run(kill_at: str, workers: int, reference: Path,

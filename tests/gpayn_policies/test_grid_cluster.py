@@ -1,6 +1,6 @@
 """A real Dask cluster started from the command line (a scheduler and two worker processes on 127.0.0.1): a tiny
-grid whose driver is SIGKILLed mid-run and started again ends with every run trained exactly once and the same
-weights as an uninterrupted grid."""
+grid (2 methods x 2 seeds, reduced in CI) whose driver is SIGKILLed mid-run and started again ends with every run
+trained exactly once and the same weights as an uninterrupted grid."""
 
 from __future__ import annotations
 
@@ -18,7 +18,8 @@ import torch
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 REDUCED = os.environ.get("GPAYN_REDUCED") == "1"
-STEPS = 600 if REDUCED else 3000
+STEPS = 300 if REDUCED else 3000
+SEEDS = (0,) if REDUCED else (0, 1)
 BIN = Path(sys.executable).parent
 
 
@@ -51,7 +52,8 @@ def scheduler(tmp_path_factory):
 
 def _cmd(address: str, out: Path) -> list[str]:
     return [sys.executable, "-m", "gpayn_policies.experiment", "--object", "004_sugar_box", "--generator",
-            "superquadric", "--methods", "sac", "--variant", "sac_small=sac:hidden_sizes=[32,32]", "--seeds", "0,1",
+            "superquadric", "--methods", "sac", "--variant", "sac_small=sac:hidden_sizes=[32,32]",
+            "--seeds", ",".join(map(str, SEEDS)),
             "--budget", "cpu", "--steps", str(STEPS), "--eval-every", str(STEPS // 3), "--eval-episodes", "1",
             "--demo-episodes", "1", "--scheduler", address, "--out", str(out)]
 
@@ -64,7 +66,7 @@ def _weights(run: Path) -> dict[str, torch.Tensor]:
 
 @pytest.mark.slow
 def test_killed_driver_rerun_trains_every_run_exactly_once(scheduler) -> None:
-    """GPAYN_REDUCED=1 (CI): 600 steps per run; otherwise 3000."""
+    """GPAYN_REDUCED=1 (CI): 2 methods x 1 seed x 300 steps; otherwise 2 x 2 x 3000."""
     address, work = scheduler
     reference = subprocess.run(_cmd(address, work / "reference"), cwd=work, capture_output=True, text=True,
                                timeout=1200)
@@ -79,7 +81,7 @@ def test_killed_driver_rerun_trains_every_run_exactly_once(scheduler) -> None:
     rerun = subprocess.run(_cmd(address, work / "killed"), cwd=work, capture_output=True, text=True, timeout=1200)
     assert rerun.returncode == 0, rerun.stderr[-3000:]
     for label in ("sac", "sac_small"):
-        for seed in (0, 1):
+        for seed in SEEDS:
             a, b = (work / d / "runs" / label / f"seed{seed}" for d in ("reference", "killed"))
             rows = [json.loads(x)["step"] for x in (b / "metrics.jsonl").read_text().splitlines()]
             assert rows == [STEPS // 3, 2 * (STEPS // 3), STEPS], f"{label} seed {seed}: evaluations {rows}"
