@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import logging
 import multiprocessing as mp
 import pickle
 import time
@@ -37,8 +36,6 @@ from gpayn_policies.agent import SACAgent
 from gpayn_policies.buffer import Batch
 from gpayn_policies.errors import NonFiniteLossError
 from gpayn_policies.networks import acting_copy
-
-log = logging.getLogger(__name__)
 
 Round = list[tuple[Batch, Batch | None]]
 
