@@ -49,20 +49,29 @@ class StoredEpisode:
     """Whether ``actions`` include the wrist rotation dims (the env's ``rotation`` option)."""
 
 
-def load_episode(root: Path, index: int) -> StoredEpisode:
-    import pyarrow.compute as pc
+def read_episode_frames(root: Path, index: int, columns: list[str] | None = None):  # noqa: ANN201 - pa.Table
+    """The stored frames of episode ``index`` (a pyarrow table in frame order; all columns unless ``columns``).
+
+    Every saved episode is its own row group, so the ``episode_index`` filter reads only that episode's rows, not
+    the whole dataset (replaying every episode of a 1M-frame dataset stays linear in its size)."""
     import pyarrow.parquet as pq
 
+    files = sorted((Path(root) / "data").glob("chunk-*/file-*.parquet"))
+    wanted = None if columns is None else list(dict.fromkeys([*columns, "episode_index", "frame_index"]))
+    table = pq.read_table(files, columns=wanted, filters=[("episode_index", "=", index)])
+    return table.sort_by("frame_index")
+
+
+def load_episode(root: Path, index: int, table=None) -> StoredEpisode:  # noqa: ANN001 - a pandas episode table
+    """What replaying episode ``index`` of the dataset at ``root`` needs (``table``: its ``episodes()``, if read)."""
     from gpayn_data import features as F
     from gpayn_data.metadata import episodes, read_collection
 
-    table = episodes(root=root)
+    table = episodes(root=root) if table is None else table
     if not 0 <= index < len(table):
         raise GpaynError(f"{root} has episodes 0..{len(table) - 1}, not {index}")
     row = table.iloc[index]
-    files = sorted((root / "data").glob("chunk-*/file-*.parquet"))
-    data = pq.read_table(files, columns=[F.STATE, F.ACTION, F.REWARD, "episode_index", "frame_index"])
-    data = data.filter(pc.equal(data["episode_index"], index)).sort_by("frame_index")
+    data = read_episode_frames(root, index, [F.STATE, F.ACTION, F.REWARD])
     collection = read_collection(root) or {}
     config = collection.get("config", {})
     runs = collection.get("runs", [])
@@ -79,15 +88,25 @@ def load_episode(root: Path, index: int) -> StoredEpisode:
 Hook = Callable[[object, int, dict], None]
 
 
-def replay(ep: StoredEpisode, on_frame: Hook | None = None) -> dict:
-    """Re-simulate ``ep``, calling ``on_frame(env, t, info)`` before each step and once after the last; returns the
-    final step's info. Raises ``ReplayDivergence`` at the first state that differs from the stored one."""
+def replay_env(ep: StoredEpisode):  # noqa: ANN201 - an ICubGraspEnv
+    """A state-only env that can replay ``ep`` (and any episode with the same object, generator, cap, rotation)."""
     from envs import ICubGraspEnv
+
+    return ICubGraspEnv(object=ep.object, grasp_generator=ep.generator, obs_mode="state",
+                        max_episode_steps=ep.max_episode_steps, rotation=ep.rotation)
+
+
+def replay(ep: StoredEpisode, on_frame: Hook | None = None, env=None) -> dict:  # noqa: ANN001
+    """Re-simulate ``ep``, calling ``on_frame(env, t, info)`` before each step and once after the last; returns the
+    final step's info. Raises ``ReplayDivergence`` at the first state that differs from the stored one.
+
+    ``env`` (from ``replay_env``) is reused and left open, so a caller replaying many episodes builds each scene
+    once; without it a fresh env is made and closed."""
     from gpayn_data import features as F
     from gpayn_data.metadata import code_version
 
-    env = ICubGraspEnv(object=ep.object, grasp_generator=ep.generator, obs_mode="state",
-                       max_episode_steps=ep.max_episode_steps, rotation=ep.rotation)
+    own = env is None
+    env = replay_env(ep) if own else env
     try:
         obs, info = env.reset(seed=ep.seed)
         for t, action in enumerate(ep.actions):
@@ -107,7 +126,8 @@ def replay(ep: StoredEpisode, on_frame: Hook | None = None) -> dict:
             on_frame(env, len(ep.actions), {**info, "reward": float(ep.rewards[-1]), "final": True})
         return info
     finally:
-        env.close()
+        if own:
+            env.close()
 
 
 class Framer:
