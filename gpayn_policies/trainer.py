@@ -42,6 +42,7 @@ from gpayn_policies.dataset_buffer import load_transitions
 from gpayn_policies.errors import NonFiniteLossError, PolicyConfigError
 from gpayn_policies.evaluation import evaluate_policy
 from gpayn_policies.learner import make_learner
+from gpayn_policies.numpy_actor import NumpyActor
 from gpayn_policies.policy_obs import PolicyObservation
 from gpayn_policies.run import METRICS_CSV, METRICS_JSONL, Run
 from gpayn_policies.threads import configure_threads
@@ -212,6 +213,7 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
         metrics: dict = {}
         ckpt = last
         learner.attach(run.agent)
+        numpy_actor = NumpyActor.of(learner.acting_actor)  # None on CUDA: the torch path acts there
         log.warning("%s: %s; learner %s with %d torch thread%s, %d env%s (%s), %d eval processes", cfg.method,
                     run.method.describe(), learner.where, threads, "s" if threads > 1 else "", cfg.num_envs,
                     "s" if cfg.num_envs > 1 else "", "worker processes" if processes else "in the loop's process",
@@ -222,10 +224,12 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
                 tic = time.perf_counter()
                 if run.step < cfg.sac.learning_starts:
                     actions = np.random.default_rng(cfg.seed + run.step).uniform(-1, 1, (cfg.num_envs, action_dim))
+                elif numpy_actor is not None:
+                    actions = numpy_actor.sample(obs, run.act_rng)
                 else:
                     actions = run.agent.act(torch.from_numpy(obs), actor=learner.acting_actor,
                                             generator=run.act_rng).cpu().numpy()
-                actions = actions.astype(np.float32)
+                actions = actions.astype(np.float32, copy=False)
                 if on_step is not None:
                     on_step(actions)
                 if not in_process:

@@ -103,3 +103,34 @@ def test_deterministic_action_is_tanh_of_the_mean_and_log_std_is_clamped() -> No
     mu, log_std = actor(obs)
     torch.testing.assert_close(actor.deterministic(obs), torch.tanh(mu))
     assert torch.all(log_std == 0.5)
+
+
+def test_numpy_actor_samples_what_the_agent_samples_and_follows_in_place_refreshes() -> None:
+    from gpayn_policies.networks import acting_copy
+    from gpayn_policies.numpy_actor import NumpyActor
+
+    torch.manual_seed(0)
+    actor = acting_copy(SquashedGaussianActor(OBS_DIM, ACTION_DIM, (32, 16), matmul_dtype=torch.bfloat16))
+    fast = NumpyActor.of(actor)
+    assert fast is not None
+    obs = torch.randn(3, OBS_DIM)
+
+    def both() -> tuple[torch.Tensor, torch.Tensor]:
+        gen = torch.Generator().manual_seed(7)
+        mu, log_std = actor(obs)
+        want = torch.tanh(mu + log_std.exp() * torch.randn(mu.shape, generator=gen))
+        got = torch.from_numpy(fast.sample(obs.numpy(), torch.Generator().manual_seed(7)))
+        return want, got
+
+    want, got = both()
+    assert got.dtype == torch.float32 and got.shape == (3, ACTION_DIM)
+    torch.testing.assert_close(got, want, atol=1e-6, rtol=0)
+    with torch.no_grad():  # the learner refreshes the acting copy in place
+        for p in actor.parameters():
+            p.mul_(-0.5)
+    want2, got2 = both()
+    torch.testing.assert_close(got2, want2, atol=1e-6, rtol=0)
+    assert not torch.allclose(got2, got)
+    # a mixed-precision (not acting-copy) actor, or one on another dtype, keeps the torch path
+    assert NumpyActor.of(SquashedGaussianActor(OBS_DIM, ACTION_DIM, (64, 64), matmul_dtype=torch.bfloat16)) is None
+    assert NumpyActor.of(actor.double()) is None
