@@ -29,7 +29,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 CPU_BUDGET = ["--obs", "state", "--hidden", "256,256", "--batch-size", "256", "--buffer-size", "200000",
               "--max-episode-steps", "1000", "--budget", "cpu"]
-OURS_ONLY = ["--precision", "bf16"]  # the CPU budget's setting (configs/experiments); the old CLI has no such flag
+OURS_ONLY = ["--precision", "auto"]  # the CPU budget's setting (configs/experiments); the old CLI has no such flag
 
 
 def ensure_dataset(root: Path, episodes: int) -> None:

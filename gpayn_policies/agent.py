@@ -25,7 +25,7 @@ from gpayn_policies.buffer import Batch
 from gpayn_policies.config import SACConfig
 from gpayn_policies.errors import NonFiniteLossError
 from gpayn_policies.methods import for_config
-from gpayn_policies.networks import MATMUL_DTYPES, SquashedGaussianActor, TwinCritic
+from gpayn_policies.networks import MATMUL_DTYPES, SquashedGaussianActor, TwinCritic, resolve_precision
 
 
 class UpdateMetrics(Mapping[str, float]):
@@ -83,7 +83,9 @@ class SACAgent:
         self.generator = torch.Generator(self.device).manual_seed(seed + 1)
         """Drives every policy sample of ``update`` and ``act``."""
 
-        matmul_dtype = MATMUL_DTYPES[cfg.matmul_precision]
+        self.matmul_precision = resolve_precision(cfg.matmul_precision, self.device)
+        """The precision the networks compute in (``auto`` resolved for this device)."""
+        matmul_dtype = MATMUL_DTYPES[self.matmul_precision]
         self.actor = SquashedGaussianActor(
             obs_dim, action_dim, cfg.hidden_sizes, cfg.log_std_min, cfg.log_std_max, generator=init_rng,
             matmul_dtype=matmul_dtype,

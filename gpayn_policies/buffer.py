@@ -20,6 +20,7 @@ from torch import Tensor
 from gpayn_policies.errors import ReplayBufferError
 
 ArrayLike = Tensor | np.ndarray | float | bool
+_NUMPY_DTYPES = {torch.float32: np.float32, torch.float16: np.float16, torch.bool: np.bool_}
 
 
 @dataclass(frozen=True, slots=True)
@@ -73,6 +74,10 @@ class ReplayBuffer:
         self.terminated = torch.zeros(capacity, dtype=torch.bool, device=self.device)
         self.truncated = torch.zeros(capacity, dtype=torch.bool, device=self.device)
         self.is_demo = torch.zeros(capacity, dtype=torch.bool, device=self.device)
+        # On the CPU, rows are written through NumPy views of the same memory: one add_batch of a vector step then
+        # costs ~15 us instead of ~0.2 ms of torch dispatch (7 as_tensor + 7 sliced copy_), every env step
+        self._views = ({k: getattr(self, k).numpy() for k in self._COLUMNS}
+                       if self.device.type == "cpu" and obs_dtype in _NUMPY_DTYPES else None)
         self._protected = 0  # rows [0, _protected) are demos that keep_demos never overwrites
         self._pos = 0  # next row to write
         self._size = 0  # valid rows are [0, _size): the buffer fills from row 0 before it wraps
@@ -224,13 +229,19 @@ class ReplayBuffer:
         self._pos = self._protected % self.capacity
         self._size = self._protected
 
-    def _write(self, cols: dict[str, Tensor], rows: slice, start: int) -> None:
+    def _write(self, cols: dict[str, Tensor | np.ndarray], rows: slice, start: int) -> None:
         stop = start + (rows.stop - rows.start)
         for name, value in cols.items():
-            getattr(self, name)[start:stop].copy_(value[rows])
+            if self._views is not None:
+                self._views[name][start:stop] = value[rows]
+            else:
+                getattr(self, name)[start:stop].copy_(value[rows])
 
-    def _columns(self, obs, action, reward, next_obs, terminated, truncated, is_demo) -> dict[str, Tensor]:
-        def tensor(x: ArrayLike, dtype: torch.dtype) -> Tensor:
+    def _columns(self, obs, action, reward, next_obs, terminated, truncated, is_demo) -> dict[str, Tensor | np.ndarray]:
+        """The inputs as arrays of the stored dtypes: NumPy when rows are written through views, else tensors."""
+        def tensor(x: ArrayLike, dtype: torch.dtype) -> Tensor | np.ndarray:
+            if self._views is not None:
+                return np.asarray(x.cpu() if isinstance(x, Tensor) else x, dtype=_NUMPY_DTYPES[dtype])
             return torch.as_tensor(x, dtype=dtype, device=self.device)
 
         cols = {
@@ -245,7 +256,7 @@ class ReplayBuffer:
             raise ReplayBufferError(f"add_batch needs obs of shape (N, {self.obs_dim}), got {tuple(cols['obs'].shape)}")
         n = cols["obs"].shape[0]
         demo = tensor(is_demo, torch.bool)
-        cols["is_demo"] = demo.expand(n) if demo.ndim == 0 else demo
+        cols["is_demo"] = demo.reshape(1).repeat(n) if demo.ndim == 0 else demo
         expected = {
             "obs": (n, self.obs_dim),
             "action": (n, self.action_dim),

@@ -67,7 +67,8 @@ class SACConfig:
     """"fp32" (the paper's), or "bf16": the large layers (both sides >= 64 wide) run as bf16 matmuls on bf16
     activations with fp32 parameters, gradients, optimizer state, output heads and losses (``networks.py``).
     Measured on a 2-core AMX-BF16 CPU: 1.3x faster updates at 2x256, 1.9x at the paper's 2583-d / 2x1024; SAC on
-    Pendulum learns the same (``benchmarks/pendulum_speedups.py``). Slower on CPUs without bf16 units."""
+    Pendulum learns the same (``benchmarks/pendulum_speedups.py``). Slower on CPUs without bf16 units, hence
+    "auto": bf16 where the device multiplies bf16 natively (``networks.native_bf16``), else fp32."""
 
     # --- entropy temperature --------------------------------------------------------------------------------------
     initial_alpha: float = 1.0
@@ -97,8 +98,8 @@ class SACConfig:
 
     def __post_init__(self) -> None:
         self.hidden_sizes = tuple(self.hidden_sizes)
-        if self.matmul_precision not in ("fp32", "bf16"):
-            raise PolicyConfigError(f"matmul_precision must be 'fp32' or 'bf16', got {self.matmul_precision!r}")
+        if self.matmul_precision not in ("fp32", "bf16", "auto"):
+            raise PolicyConfigError(f"matmul_precision must be 'fp32', 'bf16' or 'auto', got {self.matmul_precision!r}")
         for name in ("actor_lr", "critic_lr", "alpha_lr", "initial_alpha"):
             self._check_positive(name)
         for name in ("batch_size", "buffer_size", "train_freq", "gradient_steps", "target_update_interval",

@@ -35,6 +35,24 @@ would add ~-13 nats of tanh correction plus a huge Gaussian term and dominate AW
 
 MATMUL_DTYPES = {"fp32": torch.float32, "bf16": torch.bfloat16}
 """``SACConfig.matmul_precision`` -> the ``matmul_dtype`` of the networks."""
+
+
+def native_bf16(device: torch.device | str) -> bool:
+    """Whether ``device`` multiplies bf16 in hardware: AMX or AVX512-BF16 CPUs, CUDA GPUs of compute capability 8+.
+    Elsewhere bf16 matmuls are emulated: 3x slower than fp32 at 256x256 on an AVX512 Xeon without BF16."""
+    device = torch.device(device)
+    if device.type == "cuda":
+        return torch.cuda.is_available() and torch.cuda.is_bf16_supported(including_emulation=False)
+    if device.type == "cpu":
+        return bool(torch.cpu._is_amx_tile_supported() or torch.cpu._is_avx512_bf16_supported())
+    return False
+
+
+def resolve_precision(precision: str, device: torch.device | str) -> str:
+    """``"auto"`` -> ``"bf16"`` where ``device`` has native bf16, else ``"fp32"``; other values unchanged."""
+    if precision != "auto":
+        return precision
+    return "bf16" if native_bf16(device) else "fp32"
 LOW_PRECISION_MIN_WIDTH = 64
 """With a low-precision ``matmul_dtype``, a layer runs in it only when both its fan-in and fan-out reach this."""
 

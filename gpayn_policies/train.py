@@ -47,7 +47,7 @@ SAC_FLAGS = {
     "--buffer-size": ("buffer_size", int, "replay buffer capacity (1e6)"),
     "--offline-steps": ("offline_steps", int, "AWAC: offline gradient steps on the demos (25000)"),
     "--lr": ("actor_lr", float, "Adam learning rate of actor, critic and temperature (3e-4)"),
-    "--precision": ("matmul_precision", str, "fp32 (paper) or bf16 matmuls for the wide layers (faster on AMX CPUs)"),
+    "--precision": ("matmul_precision", str, "fp32 (paper), bf16 (wide layers; fast on AMX CPUs) or auto"),
 }
 
 

@@ -32,6 +32,6 @@ budgets:
       max_episode_steps: 1000
       # initial_alpha / target_entropy: the paper's 1.0 / -15 assume 5e5 updates; this budget makes 1e4, where alpha
       # would still be ~0.2 at the end and the policy near uniform (docs/learning.md, section 1)
-      sac: {hidden_sizes: [256, 256], batch_size: 256, buffer_size: 200000, matmul_precision: bf16,
+      sac: {hidden_sizes: [256, 256], batch_size: 256, buffer_size: 200000, matmul_precision: auto,
             initial_alpha: 0.01, target_entropy: -7.5}
       methods: {awac: {offline_steps: 5000}, rlpd: {train_freq: 2}}  # rlpd: UTD 0.5, what 2 cores afford
