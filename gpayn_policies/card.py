@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from gpayn_policies.networks import resolve_precision
 from gpayn_policies.train_config import TrainConfig
 
 
@@ -45,6 +46,8 @@ A G-PAYN-family grasping policy for the simulated iCub right hand (gpayn), train
 | environment steps | {env_steps} |
 | network | 2 x {cfg.sac.hidden_sizes[0]} ReLU (actor and each critic), batch {cfg.sac.batch_size} |
 | update schedule | {schedule} |
+| entropy temperature | initial {cfg.sac.initial_alpha:g}, target entropy {cfg.sac.target_entropy}, {"learned" if cfg.sac.learn_alpha else "fixed"} |
+| matmul precision | {resolve_precision(cfg.sac.matmul_precision, cfg.device)} (configured `{cfg.sac.matmul_precision}`) |
 | reward | `{cfg.reward}` ({"-1 on every non-success end, IK failure included" if cfg.reward == "paper" else "reference code: IK failure ends without a penalty"}) |
 | seed / device | {cfg.seed} / {cfg.device} |
 

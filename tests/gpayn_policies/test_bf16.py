@@ -70,3 +70,19 @@ def test_bf16_agent_updates_stay_close_to_fp32(tiny_cfg: SACConfig, method: str)
 def test_matmul_precision_is_validated() -> None:
     with pytest.raises(PolicyConfigError, match="matmul_precision"):
         SACConfig(matmul_precision="fp16")
+
+
+def test_auto_precision_picks_bf16_only_on_cpus_with_bf16_units() -> None:
+    from pathlib import Path
+
+    from gpayn_policies.networks import resolve_precision
+
+    cpuinfo = Path("/proc/cpuinfo")
+    if not cpuinfo.is_file():
+        pytest.skip("needs /proc/cpuinfo to know the CPU's units independently")
+    flags = set(cpuinfo.read_text().split())
+    expected = "bf16" if flags & {"amx_bf16", "amx_tile", "avx512_bf16"} else "fp32"
+    assert resolve_precision("auto", "cpu") == expected
+    assert resolve_precision("fp32", "cpu") == "fp32" and resolve_precision("bf16", "cpu") == "bf16"
+    agent = SACAgent(OBS_DIM, ACTION_DIM, SACConfig(hidden_sizes=(64, 64), matmul_precision="auto"), seed=0)
+    assert agent.matmul_precision == expected

@@ -99,6 +99,8 @@ def test_train_cli_writes_checkpoints_cards_and_refuses_to_overwrite(demos: Path
     card = (last / "README.md").read_text()
     assert "success_rate: " + json.dumps(rows[-1]["success_rate"]) in card and "CPU budget" in card
     assert "local/sugar" in card and "env_steps: 60" in card
+    assert "| entropy temperature | initial 1, target entropy -15.0, learned |" in card
+    assert "| matmul precision | fp32 (configured `fp32`) |" in card
     assert train_main(args) == 2
 
 
