@@ -18,7 +18,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from envs.errors import GpaynError
+from envs.errors import cli_main
 from gpayn_data.metadata import DatasetError, default_root, episodes, read_collection
 
 HUB_REVISION_FILE = ".gpayn_hub_revision"
@@ -152,17 +152,14 @@ def summary_text(data: dict[str, Any], width: int = 110) -> str:
     return buf.getvalue()
 
 
+@cli_main(usage=(OSError,))
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m gpayn_data.inspect", description=__doc__.splitlines()[0])
     ap.add_argument("repo_id", help="dataset repo id, e.g. local/icub_sugar")
     ap.add_argument("--root", type=Path, default=None, help="dataset directory (default datasets/<repo_id>)")
     ap.add_argument("--json", action="store_true", help="print the info as JSON instead of tables")
     a = ap.parse_args(argv)
-    try:
-        data = info(a.repo_id, a.root)
-    except (GpaynError, OSError) as exc:
-        print("error: " + " ".join(str(exc).split()), file=sys.stderr)
-        return 2
+    data = info(a.repo_id, a.root)
     print(json.dumps(data, indent=2) if a.json else summary_text(data), end="" if not a.json else "\n")
     return 0
 

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from envs.errors import GpaynError
+from envs.errors import GpaynError, cli_main
 from gpayn_data import features as F
 from gpayn_data import report_html as H
 from gpayn_data.inspect import info as dataset_info
@@ -319,6 +319,7 @@ def report(repo_id: str, root: str | Path | None = None, out: str | Path | None 
     return html_path
 
 
+@cli_main(usage=(OSError,))
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m gpayn_data.visualize", description=__doc__.splitlines()[0])
     ap.add_argument("repo_id", help="dataset repo id, e.g. local/icub_sugar")
@@ -329,13 +330,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="skip the replayed videos of one success and one failure per object x generator")
     ap.add_argument("--video-stride", type=int, default=8, help="render every N-th step in the videos (default 8)")
     a = ap.parse_args(argv)
-    try:
-        if a.video_stride < 1:
-            raise GpaynError(f"--video-stride must be >= 1, got {a.video_stride}")
-        path = report(a.repo_id, a.root, a.out, a.episode, videos=not a.no_videos, video_stride=a.video_stride)
-    except (GpaynError, OSError) as exc:
-        print("error: " + " ".join(str(exc).split()), file=sys.stderr)
-        return 2
+    if a.video_stride < 1:
+        raise GpaynError(f"--video-stride must be >= 1, got {a.video_stride}")
+    path = report(a.repo_id, a.root, a.out, a.episode, videos=not a.no_videos, video_stride=a.video_stride)
     print(path)
     return 0
 

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from envs.errors import GpaynError
+from envs.errors import GpaynError, cli_main
 
 ARM_DIMS = 6
 
@@ -74,6 +74,7 @@ def _fmt(values: np.ndarray) -> list[float]:
     return [round(float(v), 2) for v in values]
 
 
+@cli_main()
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m gpayn_policies.diagnose", description=__doc__.splitlines()[0])
     ap.add_argument("checkpoints", nargs="+", type=Path, help="checkpoint folders (state-observation policies)")
@@ -82,14 +83,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--dataset", type=Path, default=None, help="dataset folder to compare the actions with")
     ap.add_argument("--json", type=Path, default=None, help="also write the per-episode figures to this file")
     a = ap.parse_args(argv)
-    try:
-        for ckpt in a.checkpoints:
-            if not (ckpt / "model.safetensors").is_file():
-                raise GpaynError(f"{ckpt} is not a checkpoint folder (no model.safetensors)")
-        demo = demo_action_profile(a.dataset) if a.dataset else None
-    except GpaynError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    for ckpt in a.checkpoints:
+        if not (ckpt / "model.safetensors").is_file():
+            raise GpaynError(f"{ckpt} is not a checkpoint folder (no model.safetensors)")
+    demo = demo_action_profile(a.dataset) if a.dataset else None
     if demo is not None:
         print(f"demos {a.dataset}: arm still on {100 * demo[1]:.0f} % of frames; mean |action| per dim "
               f"{_fmt(demo[0])}")

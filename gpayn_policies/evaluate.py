@@ -13,9 +13,10 @@ import json
 import sys
 from pathlib import Path
 
-from envs.errors import GpaynError
+from envs.errors import GpaynError, cli_main
 
 
+@cli_main()
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m gpayn_policies.evaluate", description=__doc__.splitlines()[0])
     ap.add_argument("checkpoint", help="checkpoint folder, run folder (its checkpoints/last) or hub:ns/name@rev")
@@ -30,25 +31,21 @@ def main(argv: list[str] | None = None) -> int:
                     help="also write MP4s of the first success and the first failure (replayed, whole episodes)")
     ap.add_argument("--video-stride", type=int, default=4, help="render every N-th step of the videos (default 4)")
     a = ap.parse_args(argv)
-    try:
-        if a.episodes < 1:
-            raise GpaynError(f"--episodes must be >= 1, got {a.episodes}")
-        if a.video_stride < 1:
-            raise GpaynError(f"--video-stride must be >= 1, got {a.video_stride}")
-        from gpayn_policies.checkpoint import from_pretrained, resolve
-        from gpayn_policies.evaluation import EVAL_SEED_BASE, evaluate_policy
-        from gpayn_policies.train_config import TrainConfig
-        from gpayn_policies.trainer import clip_encoder, make_envs, policy_observation
+    if a.episodes < 1:
+        raise GpaynError(f"--episodes must be >= 1, got {a.episodes}")
+    if a.video_stride < 1:
+        raise GpaynError(f"--video-stride must be >= 1, got {a.video_stride}")
+    from gpayn_policies.checkpoint import from_pretrained, resolve
+    from gpayn_policies.evaluation import EVAL_SEED_BASE, evaluate_policy
+    from gpayn_policies.train_config import TrainConfig
+    from gpayn_policies.trainer import clip_encoder, make_envs, policy_observation
 
-        path = resolve(a.checkpoint)
-        agent, config = from_pretrained(path)
-        tc = json.loads((path / "train_config.json").read_text()) if (path / "train_config.json").is_file() else {}
-        cfg = TrainConfig.from_dict({**tc, "resume": False}) if tc else None
-        if cfg is None:
-            raise GpaynError(f"{path} has no train_config.json: cannot tell which env to evaluate in")
-    except GpaynError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    path = resolve(a.checkpoint)
+    agent, config = from_pretrained(path)
+    tc = json.loads((path / "train_config.json").read_text()) if (path / "train_config.json").is_file() else {}
+    cfg = TrainConfig.from_dict({**tc, "resume": False}) if tc else None
+    if cfg is None:
+        raise GpaynError(f"{path} has no train_config.json: cannot tell which env to evaluate in")
     from gpayn_policies.threads import configure_threads
 
     configure_threads(a.threads)

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import yaml
 
-from envs.errors import GpaynError
+from envs.errors import GpaynError, cli_main
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs" / "experiments"
 
@@ -238,6 +238,7 @@ def write_grid_report(out: Path, pairs: list[tuple[str, str]], results: dict[str
     print(table)
 
 
+@cli_main()
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m gpayn_policies.experiment", description=__doc__.splitlines()[0])
     ap.add_argument("--object", default="004_sugar_box",
@@ -263,28 +264,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--eval-episodes", type=int, default=None, help="override the budget's episodes per evaluation")
     ap.add_argument("--demo-episodes", type=int, default=None, help="override the budget's demo dataset size")
     a = ap.parse_args(argv)
-    try:
-        from gpayn_policies.methods import available
+    from gpayn_policies.methods import available
 
-        pairs = _pairs(a.object, a.generator)
-        exps = {f"{o}__{g}": load_experiment(o, g, a.budget) for o, g in pairs}
-        methods = [m for m in a.methods.split(",") if m]
-        variants = {label: (method, fields) for label, method, fields in map(parse_variant, a.variant)}
-        bad = sorted((set(methods) | {m for m, _ in variants.values()}) - set(available()))
-        if bad:
-            raise GpaynError(f"unknown methods {bad}; valid choices: {', '.join(available())}")
-        clash = sorted(set(variants) & set(available()))
-        if clash:
-            raise GpaynError(f"--variant labels {clash} are method names; pick other labels")
-        labels = methods + [v for v in variants if v not in methods]
-        first = next(iter(exps.values()))
-        seeds = _seeds(a.seeds) if a.seeds is not None else [int(first.get("seed", 0))]
-        for flag in ("steps", "eval_every", "eval_episodes", "demo_episodes", "parallel"):
-            if getattr(a, flag) is not None and getattr(a, flag) < 1:
-                raise GpaynError(f"--{flag.replace('_', '-')} must be >= 1, got {getattr(a, flag)}")
-    except GpaynError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    pairs = _pairs(a.object, a.generator)
+    exps = {f"{o}__{g}": load_experiment(o, g, a.budget) for o, g in pairs}
+    methods = [m for m in a.methods.split(",") if m]
+    variants = {label: (method, fields) for label, method, fields in map(parse_variant, a.variant)}
+    bad = sorted((set(methods) | {m for m, _ in variants.values()}) - set(available()))
+    if bad:
+        raise GpaynError(f"unknown methods {bad}; valid choices: {', '.join(available())}")
+    clash = sorted(set(variants) & set(available()))
+    if clash:
+        raise GpaynError(f"--variant labels {clash} are method names; pick other labels")
+    labels = methods + [v for v in variants if v not in methods]
+    first = next(iter(exps.values()))
+    seeds = _seeds(a.seeds) if a.seeds is not None else [int(first.get("seed", 0))]
+    for flag in ("steps", "eval_every", "eval_episodes", "demo_episodes", "parallel"):
+        if getattr(a, flag) is not None and getattr(a, flag) < 1:
+            raise GpaynError(f"--{flag.replace('_', '-')} must be >= 1, got {getattr(a, flag)}")
     from gpayn_policies.grid import RunSpec, run_grid, start_client
 
     single = len(pairs) == 1
@@ -319,9 +316,8 @@ def main(argv: list[str] | None = None) -> int:
     else:
         try:
             client = start_client(a.scheduler, slots, gpu)
-        except (GpaynError, OSError, TimeoutError) as exc:
-            print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
-            return 2
+        except (OSError, TimeoutError) as exc:  # e.g. no scheduler at --scheduler
+            raise GpaynError(str(exc)) from None
         where = a.scheduler or f"a local Dask cluster on 127.0.0.1 with {slots} worker process{'es' * (slots > 1)}"
         print(f"{len(runs)} runs ({', '.join(labels)} x seeds {seeds} x {len(pairs)} pair{'s' * (len(pairs) > 1)}) "
               f"on {where}", flush=True)

@@ -12,7 +12,8 @@ import logging
 import sys
 from pathlib import Path
 
-from envs.errors import GpaynError
+from envs.errors import GpaynError, cli_main
+from gpayn_policies.errors import NonFiniteLossError
 
 FLAGS = {  # flag -> (config key, type, help)
     "--method": ("method", str, "registered method: {methods}"),
@@ -93,27 +94,19 @@ def build_config(argv: list[str] | None):  # noqa: ANN201
     return TrainConfig.from_dict(data)
 
 
+@cli_main(failures=(NonFiniteLossError,),
+          interrupted="interrupted; rerun with --resume to continue from the last checkpoint")
 def main(argv: list[str] | None = None) -> int:
-    from gpayn_policies.errors import NonFiniteLossError
-
     try:
         cfg = build_config(argv)
-        out = Path(cfg.output)
-        if (out / "checkpoints").exists() and not cfg.resume:
-            raise GpaynError(f"{out} already holds a training run; pass --resume to continue it or choose --output")
-        from gpayn_policies.trainer import train
+    except TypeError as exc:  # a config value of the wrong type
+        raise GpaynError(str(exc)) from None
+    out = Path(cfg.output)
+    if (out / "checkpoints").exists() and not cfg.resume:
+        raise GpaynError(f"{out} already holds a training run; pass --resume to continue it or choose --output")
+    from gpayn_policies.trainer import train
 
-        ckpt = train(cfg)
-    except NonFiniteLossError as exc:
-        print(f"error: training stopped: {exc}", file=sys.stderr)
-        return 1
-    except (GpaynError, FileNotFoundError, FileExistsError, TypeError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("interrupted; rerun with --resume to continue from the last checkpoint", file=sys.stderr)
-        return 130
-    print(f"final checkpoint: {ckpt}")
+    print(f"final checkpoint: {train(cfg)}")
     return 0
 
 
