@@ -52,14 +52,26 @@ class StoredEpisode:
 def read_episode_frames(root: Path, index: int, columns: list[str] | None = None):  # noqa: ANN201 - pa.Table
     """The stored frames of episode ``index`` (a pyarrow table in frame order; all columns unless ``columns``).
 
-    Every saved episode is its own row group, so the ``episode_index`` filter reads only that episode's rows, not
-    the whole dataset (replaying every episode of a 1M-frame dataset stays linear in its size)."""
+    LeRobot saves every episode as its own row group(s), so only the row groups whose ``episode_index`` range holds
+    ``index`` are read: replaying every episode of a 1M-frame dataset stays linear in its size (and no
+    ``pyarrow.dataset`` start-up, ~1.5 s here, is paid)."""
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
-    files = sorted((Path(root) / "data").glob("chunk-*/file-*.parquet"))
     wanted = None if columns is None else list(dict.fromkeys([*columns, "episode_index", "frame_index"]))
-    table = pq.read_table(files, columns=wanted, filters=[("episode_index", "=", index)])
-    return table.sort_by("frame_index")
+    parts = []
+    for path in sorted((Path(root) / "data").glob("chunk-*/file-*.parquet")):
+        f = pq.ParquetFile(path)
+        col = f.schema_arrow.get_field_index("episode_index")
+        groups = [g for g in range(f.num_row_groups)
+                  if (st := f.metadata.row_group(g).column(col).statistics) is None or not st.has_min_max
+                  or st.min <= index <= st.max]
+        if groups:
+            table = f.read_row_groups(groups, columns=wanted)
+            parts.append(table.filter(pa.array(table["episode_index"].to_numpy() == index)))
+    if not parts:
+        raise GpaynError(f"{root} stores no frames of episode {index}")
+    return pa.concat_tables(parts).sort_by("frame_index")
 
 
 def load_episode(root: Path, index: int, table=None) -> StoredEpisode:  # noqa: ANN001 - a pandas episode table
