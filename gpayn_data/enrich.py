@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from envs.errors import GpaynError
+from gpayn_data import features as F
 from gpayn_data.collect_config import REPO_ID_RE
 
 LEROBOT_COLUMNS = ("timestamp", "frame_index", "episode_index", "index", "task_index")
@@ -89,7 +90,6 @@ class Source:
     def __init__(self, repo_id: str, root: Path) -> None:
         import pandas as pd
 
-        from gpayn_data import features as F
         from gpayn_data.metadata import episodes, read_collection
 
         self.repo_id, self.root = repo_id, Path(root)
@@ -149,8 +149,6 @@ class Source:
 
     def output_features(self, added: dict[str, bool]) -> dict[str, dict]:
         """The source's features plus the added ones, in the order ``collect`` writes them."""
-        from gpayn_data import features as F
-
         canonical = F.dataset_features(images=added["images"], clip=added["clip"] or F.CLIP in self.features)
         new = {F.IMAGE: added["images"], F.CLIP: added["clip"]}
         out = {k: self.features.get(k, v) for k, v in canonical.items() if k in self.features or new.get(k)}
@@ -208,6 +206,8 @@ def prepare(cfg: EnrichConfig, src: Source) -> tuple[bool, list[dict], dict]:
 
     out = cfg.out_root
     assert out is not None
+    if cfg.clip and F.CLIP in src.features:
+        raise GpaynError(f"{src.root} already stores observation.clip; drop --clip (--images alone keeps its features)")
     fresh = {"format_version": src.collection.get("format_version", 1), "config": _out_config(src, cfg),
              "runs": [dict(r) for r in src.collection["runs"]]}
     if not out.exists() or not any(out.iterdir()):
@@ -251,6 +251,7 @@ def run(cfg: EnrichConfig) -> int:
     if len(rows) == src.num_episodes and not create:
         print(f"{cfg.out_root}: already has all {len(rows)} episodes of {src.root}; nothing to do")
         return 0
+    t0 = time.perf_counter()  # as collect's rate: model loading and env building included
     clip = ClipBatcher(cfg.clip_weights, cfg.device, cfg.batch_size) if cfg.clip else None
     _check_clip_source(collection, clip.source if clip else None, cfg)
     writer = EpisodeWriter(cfg.out_repo_id, cfg.out_root, src.output_features(cfg.added()), create=create,
@@ -268,7 +269,7 @@ def run(cfg: EnrichConfig) -> int:
                dynamic_ncols=True, smoothing=0.05)
     renderer = (LocalRenderer(src.root, src.table, bar.update) if cfg.workers == 1 else
                 RenderPool(src.root, cfg.workers, cfg.out_root.parent / f".{cfg.out_root.name}.frames", bar.update))
-    status, t0, written = "interrupted", time.perf_counter(), 0
+    status, written = "interrupted", 0
     try:
         with GracefulStop() as stop:
             for k, images in renderer.episodes(todo):
@@ -278,9 +279,9 @@ def run(cfg: EnrichConfig) -> int:
                 features = clip.encode(images) if clip else None
                 for t, frame in enumerate(frames):
                     if cfg.images:
-                        frame["observation.images.head"] = images[t]
+                        frame[F.IMAGE] = images[t]
                     if features is not None:
-                        frame["observation.clip"] = features[t]
+                        frame[F.CLIP] = features[t]
                 writer.add(EpisodeRecord(frames, src.row(k)), stop)
                 written += len(frames)
                 bar.set_postfix(episodes=f"{k + 1}/{src.num_episodes}", render=f"{renderer.timer.fps:.1f}/s",

@@ -138,15 +138,24 @@ _worker: dict = {}
 
 def _init_worker(progress: mp.Queue, stop: mp.Event, parent: int) -> None:
     import signal
+    import threading
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group; the main process stops us
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    _worker.update(progress=progress, stop=stop, parent=parent, envs=EnvCache(), tables={})
+    _worker.update(progress=progress, stop=stop, envs=EnvCache(), tables={})
+    threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True).start()
+
+
+def _exit_with_parent(parent: int) -> None:
+    """A worker whose enrich process is gone (e.g. SIGKILL) exits: an idle one would wait for tasks forever."""
+    while os.getppid() == parent:
+        time.sleep(1.0)
+    os._exit(0)
 
 
 def _report(n: int) -> None:
-    if _worker["stop"].is_set() or os.getppid() != _worker["parent"]:
-        raise RenderStopped("enrich stopped")  # stopped, or the enrich process is gone (e.g. SIGKILL)
+    if _worker["stop"].is_set():
+        raise RenderStopped("enrich stopped")
     _worker["progress"].put(n)
 
 
