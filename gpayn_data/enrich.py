@@ -21,9 +21,11 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from envs.errors import GpaynError
+from envs.errors import GpaynError, cli_main
 from gpayn_data import features as F
 from gpayn_data.collect_config import REPO_ID_RE
+from gpayn_data.parallel import WorkerError
+from gpayn_data.render import ReplayDivergence
 
 LEROBOT_COLUMNS = ("timestamp", "frame_index", "episode_index", "index", "task_index")
 """Columns LeRobot fills itself on ``add_frame``/``save_episode`` (not copied, recomputed identically)."""
@@ -310,24 +312,12 @@ def run(cfg: EnrichConfig) -> int:
     return 0
 
 
+@cli_main(failures=(ReplayDivergence, WorkerError))
 def main(argv: list[str] | None = None) -> int:
     import datasets
 
     datasets.disable_progress_bars()  # per-episode "Map" bars would drown the progress bar
-    from gpayn_data.parallel import WorkerError
-    from gpayn_data.render import ReplayDivergence
-
-    try:
-        return run(parse_args(argv))
-    except (ReplayDivergence, WorkerError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
-    except GpaynError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except (FileExistsError, FileNotFoundError, PermissionError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    return run(parse_args(argv))
 
 
 if __name__ == "__main__":
