@@ -14,7 +14,7 @@ Steps, all on one state-only source collected first (``--episodes`` x ``--steps`
    ``collect``) and the estimate of the time for 1M frames with CLIP here and on one GPU. No GPU figure is measured
    here: the GPU estimate combines the replay cost measured here with the assumed GPU rates printed with it.
 
-    MUJOCO_GL=egl OMP_NUM_THREADS=1 .venv/bin/python benchmarks/enrich.py              # ~5 min on 2 busy cores
+    MUJOCO_GL=egl OMP_NUM_THREADS=1 .venv/bin/python benchmarks/enrich.py              # ~5 min on 2 idle cores
     .venv/bin/python benchmarks/enrich.py --episodes 4 --steps 60 --batch-sizes 1,8,32,64 --workers 1,2,4
 """
 
