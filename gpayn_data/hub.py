@@ -1,22 +1,23 @@
 """A local, versioned, offline hub for datasets and checkpoints: ``python -m gpayn_data.hub push|pull|list``.
 
 The hub is a plain directory (``--hub`` / ``$GPAYN_HUB`` / ``$XDG_CACHE_HOME/gpayn/hub``, default
-``~/.cache/gpayn/hub``) holding one repository per dataset or checkpoint::
+``~/.cache/gpayn/hub``) holding one bare git repository per dataset or checkpoint::
 
-    <hub>/datasets/<ns>/<name>/repo.git   bare git repository: one commit + one annotated tag per push
-    <hub>/datasets/<ns>/<name>/hub.json   index: repo_type and, per revision, timestamp, message, files, bytes, commit
-    <hub>/models/<ns>/<name>/...          same layout for checkpoints (folders with model.safetensors, config, ...)
+    <hub>/datasets/<ns>/<name>/repo.git   one commit on ``main`` + one tag per push (the tag is the revision)
+    <hub>/models/<ns>/<name>/repo.git     the same for checkpoints (folders with model.safetensors, config, ...)
 
-Git is only the storage engine (content-addressed, deduplicated across revisions, with integrity checks). It is
-driven through plumbing commands with an isolated configuration, no work tree and no filters, so a user's
-``.gitattributes``/``.gitignore`` or global git config can never change the bytes that come back. Every push
-snapshots the folder's full content (minus scratch like ``images/``, ``.cache/``, ``__pycache__``) as a new,
-immutable revision: auto-named ``v1, v2, ...`` or an explicit tag name that must not exist yet. The git tags are the
-source of truth; ``hub.json`` is a convenience index that is reconciled with them on read.
+Git is the storage (content-addressed, deduplicated across revisions, checksummed) and the only index: a listing is
+one ``git log`` of ``main``, each commit carrying its revision's tag and ``Files``/``Bytes``/``Source`` trailers. Git
+runs with an isolated configuration and an ``info/attributes`` that unsets every filter, so a pushed folder's
+``.gitattributes``/``.gitignore`` or the user's git config never change the bytes that come back. A push snapshots
+the folder's content (symlinks followed, scratch like ``images/`` or ``.cache/`` left out) as a new revision, the next
+``vN`` or a name that must not exist yet: revisions never change. A pull checks one revision out into a staging
+directory beside ``dest``, moves it into place and writes ``.gpayn_hub_revision`` (repo, type, revision, commit) at
+its root, which ``python -m gpayn_data.inspect`` shows.
 
-Remote mode (thin, not exercised by the offline tests): with ``remote=True`` (``--remote``) and ``$GPAYN_HUB_ENDPOINT``
-or ``$HF_ENDPOINT`` set, push goes to that Hugging Face endpoint through ``huggingface_hub`` (``upload_folder`` that
-mirrors the folder, then ``create_tag`` with the revision name) and pull through ``snapshot_download``.
+Remote mode (thin, not exercised by the offline tests): with ``--remote`` and ``$GPAYN_HUB_ENDPOINT`` or
+``$HF_ENDPOINT`` set, push goes to that Hugging Face endpoint through ``huggingface_hub`` (``upload_folder``
+mirroring the folder, then ``create_tag``) and pull through ``snapshot_download``.
 
 CLI exit codes: 0 ok, 2 bad input or refused (one line on stderr), 1 internal error (storage or git failure).
 """
@@ -26,8 +27,8 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import fcntl
 import fnmatch
-import getpass
 import json
 import logging
 import os
@@ -36,10 +37,8 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import time
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, Literal
 
@@ -52,26 +51,21 @@ REPO_TYPES: tuple[str, ...] = ("dataset", "model")
 LATEST = "latest"
 ENV_HUB = "GPAYN_HUB"
 ENV_ENDPOINTS: tuple[str, ...] = ("GPAYN_HUB_ENDPOINT", "HF_ENDPOINT")
-INDEX_NAME = "hub.json"
-GIT_DIR_NAME = "repo.git"
-INDEX_FORMAT = 1
+REVISION_FILE = ".gpayn_hub_revision"
+"""Written at the root of every pull (JSON: repo_id, repo_type, revision, commit, hub); never pushed."""
+# Never pushed: LeRobot's pre-encoding frame dump (root ``images/``, which LeRobot's own push skips too), caches,
+# bytecode, nested git metadata and a pull's record. "/x" matches the path from the folder root, any other pattern a
+# file or directory name at any depth (fnmatch, case-sensitive).
+DEFAULT_EXCLUDE: tuple[str, ...] = ("/images", ".cache", "__pycache__", ".git", ".DS_Store", "/" + REVISION_FILE)
 
-# Never pushed: LeRobot's pre-encoding frame dump (root ``images/``, as LeRobot's own push ignores it), caches,
-# bytecode and nested git metadata. A pattern starting with "/" matches the path from the folder root; any other
-# pattern matches a file or directory name at any depth (fnmatch syntax, case-sensitive).
-DEFAULT_EXCLUDE: tuple[str, ...] = ("/images", ".cache", "__pycache__", ".git", ".DS_Store")
-
-_REPO_PART = r"[A-Za-z0-9][A-Za-z0-9._-]{0,95}"
-_REPO_ID_RE = re.compile(rf"^{_REPO_PART}/{_REPO_PART}$")
+_PART = r"[A-Za-z0-9][A-Za-z0-9._-]{0,95}"
+_REPO_ID_RE = re.compile(rf"^{_PART}/{_PART}$")
 _REVISION_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,99}$")
-_AUTO_REVISION_RE = re.compile(r"^v([0-9]+)$")
-_RESERVED_REVISIONS = frozenset({"latest", "head", "main"})
-_CHUNK = 1 << 20
-# Already-compressed or float-dense payloads: deflating them costs most of a push and saves ~nothing, so their
-# objects are stored (zlib level 0); everything else (json, csv, text) gets the cheapest real compression.
-_STORED_SUFFIXES = frozenset({".mp4", ".mkv", ".webm", ".avi", ".mov", ".parquet", ".arrow", ".png", ".jpg", ".jpeg",
-                              ".webp", ".gz", ".zst", ".xz", ".bz2", ".zip", ".npz", ".safetensors", ".pt", ".pth",
-                              ".bin", ".ckpt", ".onnx", ".h5", ".hdf5", ".npy", ".tar", ".7z", ".lz4"})
+_AUTO_RE = re.compile(r"^v([0-9]+)$")
+_RESERVED = frozenset({"latest", "head", "main"})
+_NO_FILTERS = "* -text -filter -ident -export-ignore -export-subst -working-tree-encoding\n"
+_LOG_FORMAT = ("%H%x00%cI%x00%s%x00%an%x00%(trailers:key=Files,valueonly)%x00%(trailers:key=Bytes,valueonly)"
+               "%x00%(trailers:key=Source,valueonly)%x00%D%x1e")
 
 
 class HubError(GpaynError):
@@ -79,12 +73,12 @@ class HubError(GpaynError):
 
 
 class HubStorageError(HubError):
-    """The storage engine (git) failed or the hub is corrupt: an internal error, not bad input (CLI exit 1)."""
+    """Git failed or the hub is corrupt: an internal error, not bad input (CLI exit 1)."""
 
 
 @dataclass(frozen=True)
 class Revision:
-    """One immutable snapshot of a repository, as recorded in ``hub.json``."""
+    """One immutable snapshot, read back from its commit."""
 
     name: str
     commit: str
@@ -110,34 +104,13 @@ class RepoInfo:
         return self.revisions[-1] if self.revisions else None
 
 
-@dataclass(frozen=True)
-class _LocalFile:
-    rel: str  # posix path relative to the pushed folder
-    path: Path
-    executable: bool
-
-
-@dataclass(frozen=True)
-class _TreeEntry:
-    rel: str
-    mode: str
-    sha: str
-    size: int
-
-
-# ----------------------------------------------------------------------------------------------------------------
-# Names and locations
-
-
 def hub_root(path: str | os.PathLike[str] | None = None) -> Path:
     """The hub directory: explicit ``path`` (flag) > ``$GPAYN_HUB`` > ``$XDG_CACHE_HOME/gpayn/hub`` (``~/.cache``)."""
     if path is not None and str(path) != "":
         return Path(path).expanduser()
-    env = os.environ.get(ENV_HUB)
-    if env:
-        return Path(env).expanduser()
-    cache = os.environ.get("XDG_CACHE_HOME") or str(Path("~/.cache").expanduser())
-    return Path(cache) / "gpayn" / "hub"
+    if os.environ.get(ENV_HUB):
+        return Path(os.environ[ENV_HUB]).expanduser()
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path("~/.cache").expanduser()) / "gpayn" / "hub"
 
 
 def validate_repo_id(repo_id: str) -> str:
@@ -150,16 +123,14 @@ def validate_repo_id(repo_id: str) -> str:
 
 def validate_revision(revision: str) -> str:
     """A revision is a tag name: ``[A-Za-z0-9._-]``, starting alphanumeric, not a reserved word like ``latest``."""
-    ok = (isinstance(revision, str) and _REVISION_RE.match(revision) and ".." not in revision
-          and not revision.endswith((".", ".lock")) and revision.lower() not in _RESERVED_REVISIONS)
-    if not ok:
+    if not (isinstance(revision, str) and _REVISION_RE.match(revision) and ".." not in revision
+            and not revision.endswith((".", ".lock")) and revision.lower() not in _RESERVED):
         raise HubError(f"invalid revision name {revision!r}: expected letters, digits, '.', '_' or '-' (starting with "
-                       f"a letter or digit, not ending in '.' or '.lock'), and not one of "
-                       f"{', '.join(sorted(_RESERVED_REVISIONS))}")
+                       f"a letter or digit, not ending in '.' or '.lock'), and not one of {', '.join(sorted(_RESERVED))}")
     return revision
 
 
-def _validate_repo_type(repo_type: str) -> str:
+def _check_type(repo_type: str) -> str:
     if repo_type not in REPO_TYPES:
         raise HubError(f"unknown repo type {repo_type!r}; valid choices: {', '.join(REPO_TYPES)}")
     return repo_type
@@ -169,168 +140,120 @@ def resolve(spec: str) -> tuple[str, str]:
     """Split ``"ns/name@v2"`` into ``("ns/name", "v2")``; without ``@`` the revision is ``"latest"``."""
     repo_id, sep, revision = spec.partition("@")
     validate_repo_id(repo_id)
-    if not sep:
-        return repo_id, LATEST
-    if revision != LATEST:
+    if sep and revision != LATEST:
         validate_revision(revision)
-    return repo_id, revision
+    return repo_id, revision if sep else LATEST
 
 
-def _repo_dir(root: Path, repo_id: str, repo_type: str) -> Path:
+def _git_dir(root: Path, repo_id: str, repo_type: str) -> Path:
     ns, name = validate_repo_id(repo_id).split("/")
-    return root / f"{_validate_repo_type(repo_type)}s" / ns / name
+    return root / f"{_check_type(repo_type)}s" / ns / name / "repo.git"
 
 
-def _now() -> tuple[str, int]:
-    now = datetime.now(UTC).replace(microsecond=0)
-    return now.isoformat(), int(now.timestamp())
-
-
-def _human(n: int) -> str:
-    size = float(n)
-    for unit in ("B", "KiB", "MiB", "GiB"):
-        if size < 1024 or unit == "GiB":
-            return f"{size:.0f} {unit}" if unit == "B" else f"{size:.1f} {unit}"
-        size /= 1024
-    raise AssertionError("unreachable")
-
-
-# ----------------------------------------------------------------------------------------------------------------
-# Git plumbing
-
-
-def _git_exe() -> str:
+def _git(git_dir: Path, *args: str, stdin: bytes | None = None, work_tree: Path | None = None,
+         index: Path | None = None) -> bytes:
+    """Run git on one hub repository, isolated from the caller's repository, config and time zone."""
     exe = shutil.which("git")
     if exe is None:
         raise HubError("the local hub stores revisions with git, but no 'git' executable is on PATH; install git")
-    return exe
-
-
-def _git_env(index_file: Path | None = None) -> dict[str, str]:
-    """An environment isolated from the caller's git setup (no inherited GIT_DIR, no global/system config)."""
+    user = os.environ.get("USER") or "gpayn"
     env = {k: v for k, v in os.environ.items() if not k.startswith("GIT_")}
-    try:
-        user = getpass.getuser()
-    except (KeyError, OSError):
-        user = "gpayn"
-    env.update(GIT_CONFIG_NOSYSTEM="1", GIT_CONFIG_GLOBAL=os.devnull, GIT_TERMINAL_PROMPT="0", LC_ALL="C",
-               GIT_AUTHOR_NAME=user, GIT_AUTHOR_EMAIL=f"{user}@gpayn-hub.invalid",
-               GIT_COMMITTER_NAME=user, GIT_COMMITTER_EMAIL=f"{user}@gpayn-hub.invalid")
-    if index_file is not None:
-        env["GIT_INDEX_FILE"] = str(index_file)
-    return env
+    env.update(GIT_CONFIG_NOSYSTEM="1", GIT_CONFIG_GLOBAL=os.devnull, GIT_TERMINAL_PROMPT="0", LC_ALL="C", TZ="UTC",
+               GIT_AUTHOR_NAME=user, GIT_AUTHOR_EMAIL=f"{user}@gpayn-hub.invalid", GIT_COMMITTER_NAME=user,
+               GIT_COMMITTER_EMAIL=f"{user}@gpayn-hub.invalid", **({"GIT_INDEX_FILE": str(index)} if index else {}))
+    tree = [f"--work-tree={work_tree}"] if work_tree else []
+    proc = subprocess.run([exe, f"--git-dir={git_dir}", *tree, *args], input=stdin, capture_output=True, env=env)
+    if proc.returncode != 0:
+        err = proc.stderr.decode(errors="replace").strip().splitlines()
+        raise HubStorageError(f"git {args[0]} failed in {git_dir}: {err[-1] if err else proc.returncode}")
+    return proc.stdout
 
 
-class _Git:
-    """Runs git plumbing against one bare repository."""
+def _tree(git_dir: Path, commit: str) -> dict[str, tuple[str, int]]:
+    """Path -> (blob id, size) of every file of a commit."""
+    entries = {}
+    for record in filter(None, _git(git_dir, "ls-tree", "-r", "-l", "-z", "--full-tree", commit).split(b"\0")):
+        meta, _, path = record.partition(b"\t")
+        _, _, sha, size = meta.decode().split()
+        entries[os.fsdecode(path)] = (sha, int(size) if size.isdigit() else -1)
+    return entries
 
-    def __init__(self, git_dir: Path) -> None:
-        self.git_dir = git_dir
-        self.exe = _git_exe()
 
-    def cmd(self, *args: str) -> list[str]:
-        return [self.exe, f"--git-dir={self.git_dir}", *args]
+def _revisions(git_dir: Path) -> list[Revision]:
+    """Every tagged push in push order: one walk of the linear history of ``main``, whose tags name revisions."""
+    if not (git_dir / "HEAD").is_file():
+        return []
+    out = _git(git_dir, "log", "--first-parent", "--reverse", "--decorate-refs=refs/tags/", f"--format={_LOG_FORMAT}",
+               "--branches=mai[n]").decode()  # a pattern: no error before the first push
+    revisions = []
+    for record in filter(None, (r.strip() for r in out.split("\x1e"))):
+        commit, date, subject, user, files, size, source, refs = (f.strip() for f in record.split("\0"))
+        if not files:  # pushed before the trailers existed
+            entries = _tree(git_dir, commit)
+            files, size = str(len(entries)), str(sum(s for _, s in entries.values()))
+        for name in (r.removeprefix("tag: ") for r in refs.split(", ") if r.startswith("tag: ")):
+            message = "" if subject == _default_message(name) else subject
+            revisions.append(Revision(name, commit, date, message, int(files), int(size), source, user))
+    return revisions
 
-    def run(self, *args: str, stdin: bytes | None = None, env: dict[str, str] | None = None,
-            check: bool = True) -> bytes:
-        proc = subprocess.run(self.cmd(*args), input=stdin, capture_output=True, env=env or _git_env())
-        if check and proc.returncode != 0:
-            err = proc.stderr.decode(errors="replace").strip().splitlines()
-            raise HubStorageError(f"git {args[0]} failed in {self.git_dir}: {err[-1] if err else proc.returncode}")
-        return proc.stdout
 
-    def init(self) -> None:
-        subprocess.run([self.exe, "init", "--bare", "--quiet", str(self.git_dir)], check=True, capture_output=True,
-                       env=_git_env())
-        self.run("symbolic-ref", "HEAD", "refs/heads/main")  # the linear push history lives on main
-        # Datasets and checkpoints are mostly incompressible (parquet, mp4, float weights): cheap zlib, no auto-gc.
-        for key, value in (("core.compression", "1"), ("core.looseCompression", "1"), ("pack.compression", "1"),
-                           ("gc.auto", "0"), ("core.logAllRefUpdates", "true")):
-            self.run("config", key, value)
+def _repo_info(root: Path, repo_id: str, repo_type: str) -> RepoInfo:
+    git_dir = _git_dir(root, repo_id, repo_type)
+    return RepoInfo(repo_id, repo_type, git_dir.parent, tuple(_revisions(git_dir)))
 
-    def exists(self) -> bool:
-        return (self.git_dir / "HEAD").is_file()
 
-    def hash_files(self, paths: Sequence[Path], write: bool, compression: int | None = None) -> list[str]:
-        """Blob ids of the files' exact bytes (``--no-filters``), storing them when ``write``."""
-        if not paths:
-            return []
-        level = [] if compression is None else ["-c", f"core.looseCompression={compression}"]
-        args = [*level, "hash-object", "--no-filters", "--stdin-paths"] + (["-w"] if write else [])
-        # Absolute paths: --stdin-paths would C-unquote a line that starts with '"'.
-        out = self.run(*args, stdin=b"".join(os.fsencode(os.path.abspath(p)) + b"\n" for p in paths)).decode().split()
-        if len(out) != len(paths):
-            raise HubStorageError(f"git hash-object returned {len(out)} ids for {len(paths)} files")
-        return out
+def _require_repo(root: Path, repo_id: str, repo_type: str) -> RepoInfo:
+    info = _repo_info(root, repo_id, repo_type)
+    if info.revisions:
+        return info
+    others = [t for t in REPO_TYPES if t != repo_type and _repo_info(root, repo_id, t).revisions]
+    hint = f"; a {others[0]} repo of that name exists (use repo_type/--type {others[0]})" if others else ""
+    known = ", ".join(r.repo_id for r in list_repos(root, repo_type)) or "(none)"
+    raise HubError(f"no {repo_type} repo {repo_id!r} in hub {root}{hint}; known {repo_type} repos: {known}")
 
-    def tags(self) -> dict[str, tuple[str, str, str]]:
-        """Tag name -> (commit, ISO date, subject) for every tag, in push order.
 
-        Pushes form one linear first-parent history on ``main``, so its order breaks ties between tags created
-        within the same second (tag dates have one-second resolution).
-        """
-        fmt = "%(refname:strip=2)%00%(objectname)%00%(*objectname)%00%(creatordate:iso-strict)%00%(contents:subject)"
-        out = self.run("for-each-ref", "--sort=creatordate", f"--format={fmt}", "refs/tags").decode()
-        tags: dict[str, tuple[str, str, str]] = {}
-        for line in out.splitlines():
-            name, obj, peeled, date, subject = line.split("\0")
-            tags[name] = (peeled or obj, date, subject)
-        chain = self.run("rev-list", "--first-parent", "--reverse", "refs/heads/main", check=False).decode().split()
-        position = {commit: i for i, commit in enumerate(chain)}
-        order = sorted(tags, key=lambda n: position.get(tags[n][0], len(position)))  # stable: dates among the rest
-        return {name: tags[name] for name in order}
+def _pick_revision(info: RepoInfo, revision: str) -> Revision:
+    found = [r for r in info.revisions if r.name == revision] or ([info.revisions[-1]] if revision == LATEST else [])
+    if not found:
+        raise HubError(f"unknown revision {revision!r} of {info.repo_type} {info.repo_id!r}; known revisions: "
+                       f"{', '.join(r.name for r in info.revisions)} (latest {info.revisions[-1].name})")
+    return found[0]
 
-    def ls_tree(self, commit: str) -> list[_TreeEntry]:
-        out = self.run("ls-tree", "-r", "-l", "-z", "--full-tree", commit)
-        entries = []
-        for record in out.split(b"\0"):
-            if not record:
+
+def _default_message(name: str) -> str:
+    return f"gpayn hub push {name}"
+
+
+def _next_auto_name(existing: Sequence[str]) -> str:
+    return f"v{max((int(m.group(1)) for n in existing if (m := _AUTO_RE.match(n))), default=0) + 1}"
+
+
+def _excluded(name: str, rel: str, exclude: Sequence[str]) -> bool:
+    return any(fnmatch.fnmatchcase(rel, p[1:]) if p.startswith("/") else fnmatch.fnmatchcase(name, p)
+               for p in exclude)
+
+
+def _scan(src: Path, exclude: Sequence[str]) -> list[tuple[str, Path]]:
+    """(posix path, file) of everything to snapshot, following symlinks so that an HF-cache snapshot pushes bytes."""
+    files: list[tuple[str, Path]] = []
+
+    def walk(directory: Path, prefix: str, ancestors: frozenset[str]) -> None:
+        for path in sorted(directory.iterdir()):
+            rel = prefix + path.name
+            if _excluded(path.name, rel, exclude):
                 continue
-            meta, _, path = record.partition(b"\t")
-            mode, kind, sha, size = meta.decode().split()
-            if kind != "blob" or mode not in ("100644", "100755"):
-                raise HubStorageError(f"unexpected {kind} {mode} entry {os.fsdecode(path)!r} in commit {commit}")
-            if not size.isdigit():  # ls-tree prints "BAD" when the blob is gone
-                raise HubStorageError(f"object {sha} for {os.fsdecode(path)!r} is missing from {self.git_dir}")
-            entries.append(_TreeEntry(os.fsdecode(path), mode, sha, int(size)))
-        return entries
+            if path.is_dir():
+                if os.path.realpath(path) in ancestors:
+                    raise HubError(f"cannot push {src}: symlink {rel!r} loops back to {os.path.realpath(path)}")
+                walk(path, rel + "/", ancestors | {os.path.realpath(path)})
+            elif path.is_file() and "\n" not in rel:
+                files.append((rel, path))
+            else:
+                raise HubError(f"cannot push {src}: {rel!r} is a broken symlink, not a regular file, or has a line "
+                               f"break in its name")
 
-    @contextlib.contextmanager
-    def cat_file(self) -> Iterator[subprocess.Popen[bytes]]:
-        proc = subprocess.Popen(self.cmd("cat-file", "--batch"), stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                stderr=subprocess.DEVNULL, env=_git_env())
-        try:
-            yield proc
-        finally:
-            assert proc.stdin is not None
-            proc.stdin.close()
-            proc.wait()
-
-
-def _write_blob(cat: subprocess.Popen[bytes], entry: _TreeEntry, target: Path) -> None:
-    """Stream one blob from ``git cat-file --batch`` into ``target`` without holding it in memory."""
-    assert cat.stdin is not None and cat.stdout is not None
-    cat.stdin.write(entry.sha.encode() + b"\n")
-    cat.stdin.flush()
-    header = cat.stdout.readline().decode().split()
-    if len(header) != 3 or header[1] != "blob" or int(header[2]) != entry.size:
-        raise HubStorageError(f"object {entry.sha} for {entry.rel!r} is missing or corrupt in the hub ({header})")
-    remaining = entry.size
-    with open(target, "wb") as fh:
-        while remaining:
-            chunk = cat.stdout.read(min(_CHUNK, remaining))
-            if not chunk:
-                raise HubStorageError(f"truncated object {entry.sha} for {entry.rel!r}")
-            fh.write(chunk)
-            remaining -= len(chunk)
-    cat.stdout.read(1)  # the newline after each object
-    if entry.mode == "100755":
-        mode = target.stat().st_mode
-        target.chmod(mode | ((mode & 0o444) >> 2))
-
-
-# ----------------------------------------------------------------------------------------------------------------
-# Index (hub.json) and locking
+    walk(src, "", frozenset({os.path.realpath(src)}))
+    return files
 
 
 @contextlib.contextmanager
@@ -338,158 +261,8 @@ def _locked(repo_dir: Path) -> Iterator[None]:
     """Serialise pushes to one repository (two pushes must not both become ``v3``)."""
     repo_dir.mkdir(parents=True, exist_ok=True)
     with open(repo_dir / ".lock", "a+") as fh:
-        try:
-            import fcntl
-        except ImportError:  # not POSIX: no inter-process lock
-            yield
-            return
         fcntl.flock(fh, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
-
-
-def _read_index(repo_dir: Path) -> dict[str, Any]:
-    try:
-        data = json.loads((repo_dir / INDEX_NAME).read_text())
-        return data if isinstance(data, dict) else {}
-    except (OSError, ValueError):
-        return {}
-
-
-def _write_index(repo_dir: Path, data: dict[str, Any]) -> None:
-    tmp = repo_dir / f".{INDEX_NAME}.tmp"
-    tmp.write_text(json.dumps(data, indent=2) + "\n")
-    os.replace(tmp, repo_dir / INDEX_NAME)
-
-
-def _revision_from_dict(d: dict[str, Any]) -> Revision:
-    fields = {f.name for f in dataclasses.fields(Revision)}
-    return Revision(**{k: v for k, v in d.items() if k in fields})
-
-
-def _load_revisions(git: _Git, repo_dir: Path) -> list[Revision]:
-    """Revisions in push order: ``hub.json`` entries reconciled with the git tags (the tags are the truth)."""
-    tags = git.tags()
-    known: list[Revision] = []
-    listed = _read_index(repo_dir).get("revisions", [])
-    for d in listed if isinstance(listed, list) else []:
-        try:
-            rev = _revision_from_dict(d)
-        except (TypeError, AttributeError):
-            continue
-        if rev.name in tags and tags[rev.name][0] == rev.commit:
-            known.append(rev)
-        else:
-            logger.warning("%s lists revision %r that git does not hold; ignoring it", repo_dir / INDEX_NAME, rev.name)
-    seen = {r.name for r in known}
-    for name, (commit, date, subject) in tags.items():  # tagged but not indexed (e.g. interrupted push)
-        if name not in seen:
-            entries = git.ls_tree(commit)
-            message = "" if subject == _default_message(name) else subject
-            known.append(Revision(name, commit, date, message, len(entries), sum(e.size for e in entries)))
-    return known
-
-
-def _repo_info(root: Path, repo_id: str, repo_type: str) -> RepoInfo | None:
-    repo_dir = _repo_dir(root, repo_id, repo_type)
-    git = _Git(repo_dir / GIT_DIR_NAME)
-    if not git.exists():
-        return None
-    return RepoInfo(repo_id, repo_type, repo_dir, tuple(_load_revisions(git, repo_dir)))
-
-
-def _require_repo(root: Path, repo_id: str, repo_type: str) -> RepoInfo:
-    info = _repo_info(root, repo_id, repo_type)
-    if info is not None and info.revisions:
-        return info
-    others = [t for t in REPO_TYPES if t != repo_type and (other := _repo_info(root, repo_id, t)) and other.revisions]
-    hint = f"; a {others[0]} repo of that name exists (use repo_type/--type {others[0]})" if others else ""
-    known = [r.repo_id for r in list_repos(root, repo_type)]
-    raise HubError(f"no {repo_type} repo {repo_id!r} in hub {root}{hint}; known {repo_type} repos: "
-                   f"{', '.join(known) if known else '(none)'}")
-
-
-def _pick_revision(info: RepoInfo, revision: str) -> Revision:
-    if revision == LATEST:
-        assert info.latest is not None
-        return info.latest
-    for rev in info.revisions:
-        if rev.name == revision:
-            return rev
-    assert info.latest is not None
-    raise HubError(f"unknown revision {revision!r} of {info.repo_type} {info.repo_id!r}; known revisions: "
-                   f"{', '.join(r.name for r in info.revisions)} (latest {info.latest.name})")
-
-
-def _default_message(name: str) -> str:
-    return f"gpayn hub push {name}"
-
-
-def _next_auto_name(existing: Iterable[str]) -> str:
-    numbers = [int(m.group(1)) for name in existing if (m := _AUTO_REVISION_RE.match(name))]
-    return f"v{max(numbers, default=0) + 1}"
-
-
-# ----------------------------------------------------------------------------------------------------------------
-# Local folder scanning
-
-
-def _excluded(name: str, rel: str, exclude: Sequence[str]) -> bool:
-    for pattern in exclude:
-        if pattern.startswith("/"):
-            if fnmatch.fnmatchcase(rel, pattern[1:]):
-                return True
-        elif fnmatch.fnmatchcase(name, pattern):
-            return True
-    return False
-
-
-def _store_files(git: _Git, files: Sequence[_LocalFile]) -> list[str]:
-    """Write every file as a blob (two batches by compressibility) and return the ids in ``files`` order."""
-    stored = [i for i, f in enumerate(files) if f.path.suffix.lower() in _STORED_SUFFIXES]
-    stored_set = set(stored)
-    deflated = [i for i in range(len(files)) if i not in stored_set]
-    shas = [""] * len(files)
-    for group, level in ((stored, 0), (deflated, 1)):
-        for i, sha in zip(group, git.hash_files([files[i].path for i in group], write=True, compression=level),
-                          strict=True):
-            shas[i] = sha
-    return shas
-
-
-def _scan(local_dir: Path, exclude: Sequence[str]) -> list[_LocalFile]:
-    """Every file to snapshot, following symlinks (so an HF-cache snapshot of symlinks pushes real bytes)."""
-    files: list[_LocalFile] = []
-
-    def walk(directory: Path, prefix: str, ancestors: frozenset[str]) -> None:
-        with os.scandir(directory) as it:
-            entries = sorted(it, key=lambda e: e.name)
-        for entry in entries:
-            rel = prefix + entry.name
-            if _excluded(entry.name, rel, exclude):
-                continue
-            if "\n" in rel or "\r" in rel:
-                raise HubError(f"cannot push {rel!r}: file names with line breaks are not supported")
-            path = Path(entry.path)
-            if entry.is_dir(follow_symlinks=True):
-                real = os.path.realpath(path)
-                if real in ancestors:
-                    raise HubError(f"cannot push {local_dir}: symlink {rel!r} loops back to {real}")
-                walk(path, rel + "/", ancestors | {real})
-            elif entry.is_file(follow_symlinks=True):
-                files.append(_LocalFile(rel, path, bool(path.stat().st_mode & 0o100)))
-            else:
-                what = "broken symlink" if entry.is_symlink() else "not a regular file"
-                raise HubError(f"cannot push {local_dir}: {rel!r} is a {what}")
-
-    walk(local_dir, "", frozenset({os.path.realpath(local_dir)}))
-    return files
-
-
-# ----------------------------------------------------------------------------------------------------------------
-# Public API
+        yield
 
 
 def push(local_dir: str | os.PathLike[str], repo_id: str, *, repo_type: RepoType = "dataset",
@@ -497,12 +270,11 @@ def push(local_dir: str | os.PathLike[str], repo_id: str, *, repo_type: RepoType
          exclude: Sequence[str] = DEFAULT_EXCLUDE, remote: bool = False) -> str:
     """Snapshot ``local_dir`` as a new immutable revision of ``repo_id`` and return its name.
 
-    The revision is ``revision`` if given (refused if it already exists: revisions never change) or the next free
-    ``vN``. Files matching ``exclude`` are left out; empty directories are not recorded. With ``remote=True`` and an
-    endpoint in ``$GPAYN_HUB_ENDPOINT``/``$HF_ENDPOINT`` the push goes to that Hugging Face endpoint instead.
+    The revision is ``revision`` if given (refused if it exists: revisions never change) or the next free ``vN``.
+    Files matching ``exclude`` are left out; empty directories are not recorded.
     """
     validate_repo_id(repo_id)
-    _validate_repo_type(repo_type)
+    _check_type(repo_type)
     if revision is not None:
         validate_revision(revision)
     src = Path(local_dir).expanduser()
@@ -510,122 +282,123 @@ def push(local_dir: str | os.PathLike[str], repo_id: str, *, repo_type: RepoType
         raise HubError(f"cannot push {src}: not a directory")
     if remote:
         return _push_remote(src, repo_id, repo_type, message, revision, exclude)
-    t0 = time.perf_counter()
     files = _scan(src, exclude)  # before touching the hub: a refused push leaves nothing behind
     if not files:
         raise HubError(f"cannot push {src}: no files left after excluding {', '.join(exclude)}")
-    root = hub_root(hub)
-    repo_dir = _repo_dir(root, repo_id, repo_type)
-    with _locked(repo_dir):
-        git = _Git(repo_dir / GIT_DIR_NAME)
-        if not git.exists():
-            git.init()
-        revisions = _load_revisions(git, repo_dir)
-        names = [r.name for r in revisions]
-        tag_names = set(git.tags())
-        name = revision or _next_auto_name(tag_names)
-        if name in tag_names:
+    git_dir = _git_dir(hub_root(hub), repo_id, repo_type)
+    with _locked(git_dir.parent):
+        if not (git_dir / "HEAD").is_file():
+            _git(git_dir, "init", "--bare", "--quiet", "--initial-branch=main")
+            (git_dir / "info").mkdir(exist_ok=True)
+            (git_dir / "info" / "attributes").write_text(_NO_FILTERS)
+            _git(git_dir, "config", "gc.auto", "0")  # datasets are mostly incompressible: no background repacks
+        names = [r.name for r in _revisions(git_dir)]
+        name = revision or _next_auto_name(names)
+        if name in names:
             raise HubError(f"revision {name!r} of {repo_type} {repo_id!r} already exists and revisions are immutable; "
                            f"existing: {', '.join(names)}; push under a new name or omit the revision to get "
-                           f"{_next_auto_name(tag_names)}")
-        shas = _store_files(git, files)
-        with tempfile.TemporaryDirectory(dir=repo_dir, prefix=".push-") as tmp:
-            env = _git_env(Path(tmp) / "index")
-            listing = b"".join(f"{'100755' if f.executable else '100644'} {sha}\t".encode() + os.fsencode(f.rel)
-                               + b"\0" for f, sha in zip(files, shas, strict=True))
-            git.run("update-index", "--add", "-z", "--index-info", stdin=listing, env=env)
-            tree = git.run("write-tree", env=env).decode().strip()
-        timestamp, epoch = _now()
-        env = _git_env()
-        env["GIT_AUTHOR_DATE"] = env["GIT_COMMITTER_DATE"] = f"{epoch} +0000"
-        parent = git.run("rev-parse", "--verify", "--quiet", "refs/heads/main", check=False).decode().strip()
-        unchanged = bool(parent) and git.run("rev-parse", f"{parent}^{{tree}}").decode().strip() == tree
-        text = message or _default_message(name)
-        commit = git.run("commit-tree", tree, *(["-p", parent] if parent else []), "-m", text, env=env).decode().strip()
-        git.run("tag", "-a", name, "-m", text, commit, env=env)  # fails if the tag exists: immutability backstop
-        git.run("update-ref", "-m", f"push {name}", "refs/heads/main", commit, *([parent] if parent else []))
-        entries = git.ls_tree(commit)
-        rev = Revision(name, commit, timestamp, message or "", len(entries), sum(e.size for e in entries),
-                       str(src.resolve()), env["GIT_AUTHOR_NAME"])
-        index = {"format": INDEX_FORMAT, "repo_id": repo_id, "repo_type": repo_type,
-                 "revisions": [dataclasses.asdict(r) for r in [*revisions, rev]]}
-        _write_index(repo_dir, index)
-    logger.info("pushed %s %s@%s: %d files, %s in %.2f s%s", repo_type, repo_id, name, rev.files,
-                _human(rev.total_bytes), time.perf_counter() - t0, " (content unchanged)" if unchanged else "")
+                           f"{_next_auto_name(names)}")
+        paths = b"".join(os.fsencode(p.absolute()) + b"\n" for _, p in files)
+        shas = _git(git_dir, "hash-object", "-w", "--no-filters", "--stdin-paths", stdin=paths).decode().split()
+        listing = b"".join(f"{'100755' if os.access(p, os.X_OK) else '100644'} {sha}\t{rel}".encode() + b"\0"
+                           for (rel, p), sha in zip(files, shas, strict=True))
+        with tempfile.TemporaryDirectory(dir=git_dir.parent, prefix=".push-") as tmp:
+            _git(git_dir, "update-index", "--add", "-z", "--index-info", stdin=listing, index=Path(tmp) / "index")
+            tree = _git(git_dir, "write-tree", index=Path(tmp) / "index").decode().strip()
+        head = _git(git_dir, "for-each-ref", "--format=%(objectname)", "refs/heads/main").decode().strip()
+        trailers = f"Files: {len(files)}\nBytes: {sum(p.stat().st_size for _, p in files)}\nSource: {src.resolve()}"
+        commit = _git(git_dir, "commit-tree", tree, *(["-p", head] if head else []), "-m",
+                      message or _default_message(name), "-m", trailers).decode().strip()
+        _git(git_dir, "update-ref", "refs/heads/main", commit)  # a kill before the tag leaves an untagged, unlisted commit
+        _git(git_dir, "tag", name, commit)  # refuses an existing tag: the immutability backstop
+    logger.info("pushed %s %s@%s: %d files", repo_type, repo_id, name, len(files))
     return name
 
 
 def pull(repo_id: str, *, revision: str = LATEST, dest: str | os.PathLike[str], repo_type: RepoType = "dataset",
-         hub: str | os.PathLike[str] | None = None, overwrite: bool = False, remote: bool = False,
-         verify: bool = True) -> Path:
-    """Materialise exactly the files of ``repo_id@revision`` into ``dest`` and return ``dest``.
+         hub: str | os.PathLike[str] | None = None, overwrite: bool = False, remote: bool = False) -> Path:
+    """Materialise exactly the files of ``repo_id@revision`` into ``dest``, record the revision, return ``dest``.
 
-    A non-empty ``dest`` is refused unless ``overwrite``. With ``overwrite``, files of the revision replace those at
-    the same paths; files the revision lacks are removed only if they are byte-identical to that path in some
-    revision of this repo (left by an earlier pull, so recoverable from the hub) -- anything else is kept and logged.
-    ``verify`` re-hashes what was written against the stored ids.
+    A non-empty ``dest`` is refused unless ``overwrite``. With ``overwrite``, the revision's files replace those at the
+    same paths, and files that the previous pull recorded in ``dest`` brought but this revision lacks are removed
+    when unmodified; anything else is kept. A failed pull leaves ``dest`` as it was.
     """
     validate_repo_id(repo_id)
-    _validate_repo_type(repo_type)
+    _check_type(repo_type)
     if revision != LATEST:
         validate_revision(revision)
-    target = Path(dest).expanduser()
-    if not remote:
-        info = _require_repo(hub_root(hub), repo_id, repo_type)
-        rev = _pick_revision(info, revision)
+    target, root = Path(dest).expanduser(), hub_root(hub)
+    rev = None if remote else _pick_revision(_require_repo(root, repo_id, repo_type), revision)
     if target.exists() and not target.is_dir():
         raise HubError(f"cannot pull into {target}: it exists and is not a directory")
     existing = sorted(p.name for p in target.iterdir()) if target.is_dir() else []
     if existing and not overwrite:
         raise HubError(f"cannot pull into {target}: not empty ({len(existing)} entries, e.g. {existing[0]!r}); "
                        f"choose an empty/new directory or pass overwrite=True (--overwrite)")
-    if remote:
+    if rev is None:
         return _pull_remote(repo_id, repo_type, revision, target)
-    t0 = time.perf_counter()
-    git = _Git(info.path / GIT_DIR_NAME)
-    entries = git.ls_tree(rev.commit)
-    if existing:
-        _materialise_over(git, info, entries, target)
-    else:  # write into a staging dir on the same filesystem, so a failed pull leaves dest absent or empty
-        in_place = target.is_dir()  # empty: may be a mount point or a symlink, so fill it rather than replace it
-        if not in_place:
-            target.parent.mkdir(parents=True, exist_ok=True)
-        staging = _mkdir_unique(target if in_place else target.parent, f".{target.name}.pull-")
-        try:
-            _materialise(git, entries, staging)
-            if verify:
-                _verify(git, entries, staging)
-            if in_place:
-                for child in staging.iterdir():
-                    os.rename(child, target / child.name)
-                staging.rmdir()
-            else:
-                os.rename(staging, target)
-        except BaseException:
-            shutil.rmtree(staging, ignore_errors=True)
-            raise
-    if existing and verify:
-        _verify(git, entries, target)
-    logger.info("pulled %s %s@%s: %d files, %s into %s in %.2f s", repo_type, repo_id, rev.name, rev.files,
-                _human(rev.total_bytes), target, time.perf_counter() - t0)
+    git_dir = _git_dir(root, repo_id, repo_type)
+    previous = _read_record(target) if existing else {}
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=target.parent, prefix=f".{target.name}.pull-") as tmp:
+        staged = Path(tmp) / "tree"
+        staged.mkdir()  # with the umask's permissions: it becomes ``dest``
+        _git(git_dir, "checkout", rev.commit, "--", ".", work_tree=staged, index=Path(tmp) / "index")
+        record = {"repo_id": repo_id, "repo_type": repo_type, "revision": rev.name, "commit": rev.commit,
+                  "hub": str(root)}
+        (staged / REVISION_FILE).write_text(json.dumps(record, indent=2) + "\n")
+        if existing:
+            _move_over(staged, target)
+        elif target.is_dir():  # empty: perhaps a mount point or a symlink, so fill it rather than replace it
+            for child in staged.iterdir():
+                child.rename(target / child.name)
+        else:
+            staged.rename(target)
+    if (previous.get("repo_id"), previous.get("repo_type")) == (repo_id, repo_type) and previous.get("commit"):
+        _remove_stale(git_dir, previous["commit"], rev.commit, target)
+    logger.info("pulled %s %s@%s into %s", repo_type, repo_id, rev.name, target)
     return target
+
+
+def _read_record(root: Path) -> dict[str, str]:
+    with contextlib.suppress(OSError, ValueError):
+        data = json.loads((root / REVISION_FILE).read_text())
+        return data if isinstance(data, dict) else {}
+    return {}
+
+
+def _move_over(staged: Path, target: Path) -> None:
+    files = [p for p in sorted(staged.rglob("*")) if p.is_file()]
+    for path in files:  # refuse before moving anything if a user directory sits where a file must go
+        if (target / path.relative_to(staged)).is_dir():
+            raise HubError(f"cannot pull into {target}: {path.relative_to(staged).as_posix()!r} is a directory there "
+                           f"but a file in the revision")
+    for path in files:
+        (target / path.relative_to(staged)).parent.mkdir(parents=True, exist_ok=True)
+        path.replace(target / path.relative_to(staged))
+
+
+def _remove_stale(git_dir: Path, old: str, new: str, target: Path) -> None:
+    """Remove the files ``old`` brought that ``new`` lacks, if unmodified (the hub keeps them); log the rest."""
+    before, after = _tree(git_dir, old), _tree(git_dir, new)
+    stale = [rel for rel in before if rel not in after and (target / rel).is_file()]
+    paths = b"".join(os.fsencode((target / rel).absolute()) + b"\n" for rel in stale)
+    shas = _git(git_dir, "hash-object", "--no-filters", "--stdin-paths", stdin=paths).decode().split() if stale else []
+    kept = [rel for rel, sha in zip(stale, shas, strict=True) if sha != before[rel][0]]
+    for rel in set(stale) - set(kept):
+        (target / rel).unlink()
+    if kept:
+        logger.warning("kept %d modified file(s) in %s that this revision lacks, e.g. %r", len(kept), target, kept[0])
 
 
 def list_repos(hub: str | os.PathLike[str] | None = None, repo_type: RepoType | None = None) -> list[RepoInfo]:
     """Every repository with at least one revision, sorted by type then id."""
     root = hub_root(hub)
-    types = REPO_TYPES if repo_type is None else (_validate_repo_type(repo_type),)
-    repos: list[RepoInfo] = []
-    for kind in types:
-        base = root / f"{kind}s"
-        if not base.is_dir():
-            continue
-        for git_dir in sorted(base.glob(f"*/*/{GIT_DIR_NAME}")):
+    repos = []
+    for kind in REPO_TYPES if repo_type is None else (_check_type(repo_type),):
+        for git_dir in sorted((root / f"{kind}s").glob("*/*/repo.git")):
             repo_id = f"{git_dir.parent.parent.name}/{git_dir.parent.name}"
-            if not _REPO_ID_RE.match(repo_id):
-                continue
-            info = _repo_info(root, repo_id, kind)
-            if info is not None and info.revisions:
+            if _REPO_ID_RE.match(repo_id) and (info := _repo_info(root, repo_id, kind)).revisions:
                 repos.append(info)
     return repos
 
@@ -636,91 +409,6 @@ def list_revisions(repo_id: str, *, repo_type: RepoType = "dataset",
     return list(_require_repo(hub_root(hub), repo_id, repo_type).revisions)
 
 
-# ----------------------------------------------------------------------------------------------------------------
-# Pull helpers
-
-
-def _mkdir_unique(parent: Path, prefix: str) -> Path:
-    """Like ``tempfile.mkdtemp`` but with the umask's permissions (the directory becomes the user's ``dest``)."""
-    for _ in range(100):
-        path = parent / f"{prefix}{os.urandom(4).hex()}"
-        try:
-            path.mkdir()
-            return path
-        except FileExistsError:
-            continue
-    raise HubStorageError(f"could not create a staging directory in {parent}")
-
-
-def _materialise(git: _Git, entries: Sequence[_TreeEntry], root: Path) -> None:
-    with git.cat_file() as cat:
-        for entry in entries:
-            target = root / entry.rel
-            target.parent.mkdir(parents=True, exist_ok=True)
-            _write_blob(cat, entry, target)
-
-
-def _materialise_over(git: _Git, info: RepoInfo, entries: Sequence[_TreeEntry], root: Path) -> None:
-    """Write ``entries`` into a non-empty ``root`` (overwrite mode), then clear files left by earlier pulls."""
-    wanted = {e.rel for e in entries}
-    for entry in entries:  # refuse before writing anything if a user directory sits where a file must go
-        if (root / entry.rel).is_dir() and not (root / entry.rel).is_symlink():
-            raise HubError(f"cannot pull into {root}: {entry.rel!r} is a directory there but a file in the revision")
-    with git.cat_file() as cat:
-        for entry in entries:
-            target = root / entry.rel
-            parts = Path(entry.rel).parts
-            for i in range(1, len(parts)):  # a file where the revision has a directory is overwritten too
-                ancestor = root.joinpath(*parts[:i])
-                if ancestor.is_symlink() or (ancestor.exists() and not ancestor.is_dir()):
-                    ancestor.unlink()
-            target.parent.mkdir(parents=True, exist_ok=True)
-            tmp = target.with_name(f".{target.name}.pull-tmp")
-            _write_blob(cat, entry, tmp)
-            if target.is_symlink():
-                target.unlink()
-            os.replace(tmp, target)
-    extra = [(rel, path) for rel, path in _plain_files(root) if rel not in wanted]
-    if not extra:
-        return
-    pulled: set[tuple[str, str]] = set()
-    for rev in info.revisions:
-        pulled.update((e.rel, e.sha) for e in git.ls_tree(rev.commit))
-    kept = []
-    for (rel, path), sha in zip(extra, git.hash_files([p for _, p in extra], write=False), strict=True):
-        if (rel, sha) in pulled:
-            path.unlink()
-        else:
-            kept.append(rel)
-    if kept:
-        logger.warning("kept %d file(s) in %s that are not part of this revision, e.g. %r", len(kept), root, kept[0])
-
-
-def _plain_files(root: Path) -> list[tuple[str, Path]]:
-    """Regular files under ``root`` reached without symlinks and outside excluded dirs: the only deletable ones."""
-    out = []
-    for directory, dirs, names in os.walk(root):
-        prefix = Path(directory).relative_to(root).as_posix()
-        prefix = "" if prefix == "." else prefix + "/"
-        dirs[:] = [d for d in dirs if not _excluded(d, prefix + d, DEFAULT_EXCLUDE)]
-        for name in names:
-            path = Path(directory, name)
-            if not _excluded(name, prefix + name, DEFAULT_EXCLUDE) and not path.is_symlink() and path.is_file():
-                out.append((prefix + name, path))
-    return out
-
-
-def _verify(git: _Git, entries: Sequence[_TreeEntry], root: Path) -> None:
-    actual = git.hash_files([root / e.rel for e in entries], write=False)
-    for entry, sha in zip(entries, actual, strict=True):
-        if sha != entry.sha:
-            raise HubStorageError(f"{root / entry.rel} does not match the hub's object {entry.sha} after pulling")
-
-
-# ----------------------------------------------------------------------------------------------------------------
-# Remote (Hugging Face) mode: thin and not exercised by the offline tests
-
-
 def _endpoint() -> str:
     for var in ENV_ENDPOINTS:
         if os.environ.get(var):
@@ -728,45 +416,32 @@ def _endpoint() -> str:
     raise HubError(f"remote mode needs a Hugging Face endpoint in ${' or $'.join(ENV_ENDPOINTS)}; none is set")
 
 
-def _hf_ignore_patterns(exclude: Sequence[str]) -> list[str]:
-    patterns: list[str] = []
-    for p in exclude:
-        patterns += [p[1:], f"{p[1:]}/*"] if p.startswith("/") else [p, f"*/{p}", f"{p}/*", f"*/{p}/*"]
-    return patterns
-
-
 def _push_remote(src: Path, repo_id: str, repo_type: str, message: str | None, revision: str | None,
                  exclude: Sequence[str]) -> str:
     from huggingface_hub import HfApi
 
-    endpoint = _endpoint()
-    api = HfApi(endpoint=endpoint)
+    api = HfApi(endpoint=_endpoint())
     api.create_repo(repo_id, repo_type=repo_type, exist_ok=True)
-    tags = {t.name for t in api.list_repo_refs(repo_id, repo_type=repo_type).tags}
+    tags = sorted(t.name for t in api.list_repo_refs(repo_id, repo_type=repo_type).tags)
     name = revision or _next_auto_name(tags)
     if name in tags:
-        raise HubError(f"revision {name!r} of {repo_type} {repo_id!r} already exists at {endpoint}; existing: "
-                       f"{', '.join(sorted(tags))}")
-    text = message or _default_message(name)
+        raise HubError(f"revision {name!r} of {repo_type} {repo_id!r} already exists at {_endpoint()}; existing: "
+                       f"{', '.join(tags)}")
+    ignore = [q for p in exclude for q in ([p[1:], f"{p[1:]}/*"] if p.startswith("/")
+                                           else [p, f"*/{p}", f"{p}/*", f"*/{p}/*"])]
     # delete_patterns="*" makes the remote commit mirror the folder (a snapshot), like a local push.
-    commit = api.upload_folder(folder_path=src, repo_id=repo_id, repo_type=repo_type, commit_message=text,
-                               ignore_patterns=_hf_ignore_patterns(exclude), delete_patterns="*")
-    api.create_tag(repo_id, tag=name, revision=commit.oid, tag_message=text, repo_type=repo_type)
-    logger.info("pushed %s %s@%s to %s", repo_type, repo_id, name, endpoint)
+    commit = api.upload_folder(folder_path=src, repo_id=repo_id, repo_type=repo_type, delete_patterns="*",
+                               commit_message=message or _default_message(name), ignore_patterns=ignore)
+    api.create_tag(repo_id, tag=name, revision=commit.oid, tag_message=message or _default_message(name),
+                   repo_type=repo_type)
     return name
 
 
 def _pull_remote(repo_id: str, repo_type: str, revision: str, target: Path) -> Path:
     from huggingface_hub import snapshot_download
 
-    endpoint = _endpoint()
-    path = snapshot_download(repo_id, repo_type=repo_type, revision=None if revision == LATEST else revision,
-                             local_dir=target, endpoint=endpoint)
-    return Path(path)
-
-
-# ----------------------------------------------------------------------------------------------------------------
-# CLI
+    return Path(snapshot_download(repo_id, repo_type=repo_type, revision=None if revision == LATEST else revision,
+                                  local_dir=target, endpoint=_endpoint()))
 
 
 class _ArgumentParser(argparse.ArgumentParser):
@@ -776,129 +451,110 @@ class _ArgumentParser(argparse.ArgumentParser):
         self.exit(2, f"error: {self.prog}: {message} (see --help)\n")
 
 
+def _human(n: int) -> str:
+    for unit in ("B", "KiB", "MiB"):
+        if n < 1024:
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1024  # type: ignore[assignment]
+    return f"{n:.1f} GiB"
+
+
 def _table(rows: list[list[str]]) -> str:
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
-    return "\n".join("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in rows) + "\n"
+    return "".join("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() + "\n" for r in rows)
 
 
-def _revision_names(revisions: Sequence[Revision], limit: int = 6) -> str:
-    names = [r.name for r in revisions]
-    return " ".join(names) if len(names) <= limit else "... " + " ".join(names[-limit:])
+def _as_json(infos: Sequence[RepoInfo]) -> str:
+    return json.dumps([{"repo_id": i.repo_id, "repo_type": i.repo_type, "path": str(i.path),
+                        "revisions": [dataclasses.asdict(r) for r in i.revisions]} for i in infos], indent=2) + "\n"
 
 
-def _cmd_push(args: argparse.Namespace) -> int:
-    repo_id, at = (resolve(args.repo_id) if "@" in args.repo_id else (validate_repo_id(args.repo_id), None))
+def _cmd_push(args: argparse.Namespace) -> str:
+    repo_id, at = resolve(args.repo_id) if "@" in args.repo_id else (validate_repo_id(args.repo_id), None)
     if at is not None and args.revision is not None and at != args.revision:
         raise HubError(f"two revisions given: {args.repo_id!r} and --revision {args.revision!r}")
     if at == LATEST:
         raise HubError("'latest' is not a revision name one can push; omit it to get the next vN")
-    exclude = (*DEFAULT_EXCLUDE, *args.exclude)
     name = push(args.local_dir, repo_id, repo_type=args.type, hub=args.hub, message=args.message,
-                revision=args.revision or at, exclude=exclude, remote=args.remote)
+                revision=args.revision or at, exclude=(*DEFAULT_EXCLUDE, *args.exclude), remote=args.remote)
     if args.remote:
-        sys.stdout.write(f"pushed {args.type} {repo_id}@{name} to {_endpoint()}\n")
-        return 0
+        return f"pushed {args.type} {repo_id}@{name} to {_endpoint()}\n"
     rev = _pick_revision(_require_repo(hub_root(args.hub), repo_id, args.type), name)
-    sys.stdout.write(f"pushed {args.type} {repo_id}@{name} ({rev.files} files, {_human(rev.total_bytes)}) "
-                     f"to {hub_root(args.hub)}\n")
-    return 0
+    return f"pushed {args.type} {repo_id}@{name} ({rev.files} files, {_human(rev.total_bytes)}) to {hub_root(args.hub)}\n"
 
 
-def _cmd_pull(args: argparse.Namespace) -> int:
+def _cmd_pull(args: argparse.Namespace) -> str:
     repo_id, revision = resolve(args.repo_id)
     dest = pull(repo_id, revision=revision, dest=args.dest, repo_type=args.type, hub=args.hub,
                 overwrite=args.overwrite, remote=args.remote)
     if args.remote:
-        sys.stdout.write(f"pulled {args.type} {repo_id}@{revision} into {dest}\n")
-        return 0
-    rev = _pick_revision(_require_repo(hub_root(args.hub), repo_id, args.type), revision)
-    sys.stdout.write(f"pulled {args.type} {repo_id}@{rev.name} ({rev.files} files, {_human(rev.total_bytes)}) "
-                     f"into {dest}\n")
-    return 0
+        return f"pulled {args.type} {repo_id}@{revision} into {dest}\n"
+    rev = _pick_revision(_require_repo(hub_root(args.hub), repo_id, args.type), _read_record(dest)["revision"])
+    return f"pulled {args.type} {repo_id}@{rev.name} ({rev.files} files, {_human(rev.total_bytes)}) into {dest}\n"
 
 
-def _cmd_list(args: argparse.Namespace) -> int:
+def _cmd_list(args: argparse.Namespace) -> str:
     root = hub_root(args.hub)
     if args.repo_id is None:
         repos = list_repos(root, args.type)
-        if args.json:
-            sys.stdout.write(json.dumps([{"repo_id": r.repo_id, "repo_type": r.repo_type, "path": str(r.path),
-                                          "revisions": [dataclasses.asdict(v) for v in r.revisions]}
-                                         for r in repos], indent=2) + "\n")
-            return 0
-        if not repos:
-            sys.stdout.write(f"no repos in hub {root}\n")
-            return 0
-        rows = [["TYPE", "REPO", "REVISIONS", "LATEST", "SIZE", "UPDATED"]]
-        rows += [[r.repo_type, r.repo_id, _revision_names(r.revisions), r.latest.name, _human(r.latest.total_bytes),
-                  r.latest.timestamp] for r in repos if r.latest is not None]
-        sys.stdout.write(_table(rows))
-        return 0
+        if args.json or not repos:
+            return _as_json(repos) if args.json else f"no repos in hub {root}\n"
+        return _table([["TYPE", "REPO", "REVISIONS", "LATEST", "SIZE", "UPDATED"]] + [
+            [r.repo_type, r.repo_id, " ".join(v.name for v in r.revisions[-6:]), r.revisions[-1].name,
+             _human(r.revisions[-1].total_bytes), r.revisions[-1].timestamp] for r in repos])
     repo_id = validate_repo_id(args.repo_id)
-    types = [args.type] if args.type else [t for t in REPO_TYPES if (i := _repo_info(root, repo_id, t)) and i.revisions]
-    infos = [_require_repo(root, repo_id, t) for t in (types or ["dataset"])]
+    types = [args.type] if args.type else [t for t in REPO_TYPES if _repo_info(root, repo_id, t).revisions]
+    infos = [_require_repo(root, repo_id, t) for t in types or ["dataset"]]
     if args.json:
-        sys.stdout.write(json.dumps([{"repo_id": i.repo_id, "repo_type": i.repo_type, "path": str(i.path),
-                                      "revisions": [dataclasses.asdict(v) for v in i.revisions]} for i in infos],
-                                    indent=2) + "\n")
-        return 0
-    for info in infos:
-        sys.stdout.write(f"{info.repo_type} {info.repo_id} ({len(info.revisions)} revisions) in {info.path}\n")
-        rows = [["REVISION", "PUSHED", "FILES", "SIZE", "COMMIT", "MESSAGE"]]
-        rows += [[r.name + (" (latest)" if r is info.latest else ""), r.timestamp, str(r.files),
-                  _human(r.total_bytes), r.commit[:12], r.message] for r in info.revisions]
-        sys.stdout.write(_table(rows))
-    return 0
+        return _as_json(infos)
+    return "".join(f"{i.repo_type} {i.repo_id} ({len(i.revisions)} revisions) in {i.path}\n" + _table(
+        [["REVISION", "PUSHED", "FILES", "SIZE", "COMMIT", "MESSAGE"]] + [
+            [r.name + (" (latest)" if r is i.latest else ""), r.timestamp, str(r.files), _human(r.total_bytes),
+             r.commit[:12], r.message] for r in i.revisions]) for i in infos)
 
 
 def _parser() -> argparse.ArgumentParser:
     ap = _ArgumentParser(prog="python -m gpayn_data.hub", description=__doc__.splitlines()[0])
-    ap.add_argument("-v", "--verbose", dest="top_verbose", action="count", default=0, help=argparse.SUPPRESS)
     common = _ArgumentParser(add_help=False)
     common.add_argument("-v", "--verbose", action="count", default=0, help="log progress (-vv: debug, tracebacks)")
     common.add_argument("--hub", default=None, help=f"hub directory (default ${ENV_HUB} or ~/.cache/gpayn/hub)")
     sub = ap.add_subparsers(dest="command", required=True, help="what to do")
-
     p = sub.add_parser("push", parents=[common], help="snapshot a folder as a new immutable revision")
     p.add_argument("local_dir", type=Path, help="folder to snapshot (a dataset root or a checkpoint folder)")
     p.add_argument("repo_id", help="namespace/name (namespace/name@REV is the same as --revision REV)")
-    p.add_argument("--type", choices=REPO_TYPES, default="dataset", help="dataset (default) or model")
     p.add_argument("--revision", default=None, help="tag name for the new revision (default: next vN)")
     p.add_argument("--message", "-m", default=None, help="note stored with the revision")
     p.add_argument("--exclude", action="append", default=[], metavar="PATTERN",
                    help=f"also leave out matching names ('/x' anchors at the root); always excluded: "
                         f"{' '.join(DEFAULT_EXCLUDE)}")
-    p.add_argument("--remote", action="store_true", help="push to $GPAYN_HUB_ENDPOINT/$HF_ENDPOINT instead")
     p.set_defaults(func=_cmd_push)
-
-    p = sub.add_parser("pull", parents=[common], help="materialise one revision into a directory")
-    p.add_argument("repo_id", metavar="REPO_ID[@REV]", help="namespace/name, optionally @revision (default latest)")
-    p.add_argument("--dest", type=Path, required=True, help="directory to write the revision into")
-    p.add_argument("--type", choices=REPO_TYPES, default="dataset", help="dataset (default) or model")
-    p.add_argument("--overwrite", action="store_true", help="allow a non-empty --dest")
-    p.add_argument("--remote", action="store_true", help="pull from $GPAYN_HUB_ENDPOINT/$HF_ENDPOINT instead")
-    p.set_defaults(func=_cmd_pull)
-
-    p = sub.add_parser("list", parents=[common], help="list repos, or the revisions of one repo")
-    p.add_argument("repo_id", nargs="?", default=None, help="list this repo's revisions (default: list the repos)")
-    p.add_argument("--type", choices=REPO_TYPES, default=None, help="only datasets or only models")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
-    p.set_defaults(func=_cmd_list)
+    q = sub.add_parser("pull", parents=[common], help="materialise one revision into a directory")
+    q.add_argument("repo_id", metavar="REPO_ID[@REV]", help="namespace/name, optionally @revision (default latest)")
+    q.add_argument("--dest", type=Path, required=True, help="directory to write the revision into")
+    q.add_argument("--overwrite", action="store_true", help="allow a non-empty --dest")
+    q.set_defaults(func=_cmd_pull)
+    for s in (p, q):
+        s.add_argument("--type", choices=REPO_TYPES, default="dataset", help="dataset (default) or model")
+        s.add_argument("--remote", action="store_true", help="use $GPAYN_HUB_ENDPOINT/$HF_ENDPOINT instead")
+    ls = sub.add_parser("list", parents=[common], help="list repos, or the revisions of one repo")
+    ls.add_argument("repo_id", nargs="?", default=None, help="list this repo's revisions (default: list the repos)")
+    ls.add_argument("--type", choices=REPO_TYPES, default=None, help="only datasets or only models")
+    ls.add_argument("--json", action="store_true", help="machine-readable output")
+    ls.set_defaults(func=_cmd_list)
     return ap
 
 
 def main(argv: list[str] | None = None) -> int:
-    """CLI entry point; returns the exit code (0 ok, 2 bad input/refused, 1 internal error)."""
-    ap = _parser()
+    """CLI entry point; returns the exit code (0 ok, 2 bad input/refused, 1 internal error, 130 interrupted)."""
     try:
-        args = ap.parse_args(argv)
-    except SystemExit as exc:  # argparse already printed its one-line usage error
+        args = _parser().parse_args(argv)
+    except SystemExit as exc:  # argparse already printed its one-line usage error (or --help)
         return int(exc.code) if isinstance(exc.code, int) else 2
-    verbose = args.verbose + args.top_verbose
-    level = logging.WARNING if verbose == 0 else logging.INFO if verbose == 1 else logging.DEBUG
-    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    logging.basicConfig(level=(logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)],
+                        format="%(levelname)s %(name)s: %(message)s")
     try:
-        return int(args.func(args))
+        sys.stdout.write(args.func(args))
+        return 0
     except HubStorageError as exc:
         logger.debug("internal error", exc_info=True)
         sys.stderr.write(f"internal error: {exc}\n")

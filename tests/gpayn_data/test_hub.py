@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import random
 import shutil
@@ -22,8 +23,15 @@ pytestmark = pytest.mark.skipif(shutil.which("git") is None, reason="the local h
 
 
 def tree(root: Path) -> dict[str, bytes]:
-    """Relative posix path -> bytes of every file under ``root``."""
-    return {p.relative_to(root).as_posix(): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+    """Relative posix path -> bytes of every file under ``root`` but a pull's record of its revision."""
+    return {p.relative_to(root).as_posix(): p.read_bytes() for p in sorted(root.rglob("*"))
+            if p.is_file() and p.name != H.REVISION_FILE}
+
+
+def record(root: Path) -> tuple[str, str, str]:
+    """(repo_id, repo_type, revision) that a pull recorded at ``root``."""
+    data = json.loads((root / H.REVISION_FILE).read_text())
+    return data["repo_id"], data["repo_type"], data["revision"]
 
 
 def pushed_view(root: Path) -> dict[str, bytes]:
@@ -86,6 +94,7 @@ def test_push_pull_two_revisions_byte_identical(src: Path, hub_dir: Path, tmp_pa
     assert sorted(got1) == sorted(rev1_expected) and got1 == rev1_expected
     assert sorted(got2) == sorted(rev2_expected) and got2 == rev2_expected
     assert tree(latest) == tree(nested) == rev2_expected
+    assert record(out1) == ("gpayn/sugar_box", "dataset", "v1") and record(latest) == record(out2)  # latest -> v2
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a", "empty", "hub", "out1", "out2", "src"]  # no leftovers
     assert os.access(out1 / "run.sh", os.X_OK) and not os.access(out1 / "meta" / "info.json", os.X_OK)
 
@@ -96,7 +105,6 @@ def test_push_pull_two_revisions_byte_identical(src: Path, hub_dir: Path, tmp_pa
     assert revs[0].commit != revs[1].commit
     [info] = H.list_repos(hub=hub_dir)
     assert (info.repo_id, info.repo_type, info.latest and info.latest.name) == ("gpayn/sugar_box", "dataset", "v2")
-    assert (hub_dir / "datasets" / "gpayn" / "sugar_box" / "hub.json").is_file()
     assert not (tmp_path / "env-hub-must-stay-unused").exists()
 
 
@@ -180,20 +188,24 @@ def test_resolve_and_hub_root(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -
     assert H.hub_root() == Path("~/.cache/gpayn/hub").expanduser()
 
 
-def test_git_is_isolated_and_index_rebuilds(src: Path, hub_dir: Path, tmp_path: Path,
-                                             monkeypatch: pytest.MonkeyPatch) -> None:
+def test_git_is_isolated_and_the_repository_is_the_only_index(src: Path, hub_dir: Path, tmp_path: Path,
+                                                               monkeypatch: pytest.MonkeyPatch) -> None:
     # A caller's GIT_DIR / work tree must not leak into the hub's git calls.
     monkeypatch.setenv("GIT_DIR", str(tmp_path / "not-a-repo"))
     monkeypatch.setenv("GIT_WORK_TREE", str(tmp_path))
     H.push(src, "ns/ds", hub=hub_dir, message="one")
     H.push(src, "ns/ds", hub=hub_dir, revision="two")
-    index = hub_dir / "datasets" / "ns" / "ds" / "hub.json"
-    index.unlink()  # the tags are the truth; hub.json is only an index
+    repo = hub_dir / "datasets" / "ns" / "ds"
+    assert sorted(p.name for p in repo.iterdir() if not p.name.startswith(".")) == ["repo.git"]  # no second index
     revs = H.list_revisions("ns/ds", hub=hub_dir)
     assert [(r.name, r.message) for r in revs] == [("v1", "one"), ("two", "")]
-    assert revs[0].files == len(pushed_view(src))
-    assert tree(H.pull("ns/ds", revision="two", dest=tmp_path / "out", hub=hub_dir)) == pushed_view(src)
-    assert H.push(src, "ns/ds", hub=hub_dir) == "v2" and index.is_file()
+    assert revs[0].files == len(pushed_view(src)) and revs[0].source == str(src.resolve())
+    out = H.pull("ns/ds", revision="two", dest=tmp_path / "out", hub=hub_dir)
+    assert tree(out) == pushed_view(src) and record(out) == ("ns/ds", "dataset", "two")
+    # A pulled folder pushed again carries no stale record of where it came from.
+    assert H.push(out, "ns/ds", hub=hub_dir) == "v2"
+    again = H.pull("ns/ds", dest=tmp_path / "again", hub=hub_dir)
+    assert tree(again) == pushed_view(src) and record(again) == ("ns/ds", "dataset", "v2")
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
@@ -212,7 +224,8 @@ def test_cli_push_list_pull_and_exit_codes(src: Path, hub_dir: Path, tmp_path: P
     assert "ns/cli" in res.stdout and "v1" in res.stdout and "REVISIONS" in res.stdout
     res = run_cli("pull", "ns/cli@v1", "--dest", str(tmp_path / "out"), "--hub", str(hub_dir))
     assert res.returncode == 0, res.stderr
-    assert tree(tmp_path / "out") == expected
+    assert tree(tmp_path / "out") == expected and record(tmp_path / "out") == ("ns/cli", "dataset", "v1")
+    assert "pulled dataset ns/cli@v1" in res.stdout
     res = run_cli("pull", "not-a-repo-id", "--dest", str(tmp_path / "y"), "--hub", str(hub_dir))
     assert res.returncode == 2 and res.stdout == ""
     assert res.stderr.startswith("error: invalid repo id") and len(res.stderr.splitlines()) == 1, res.stderr
@@ -243,8 +256,6 @@ def test_cli_list_shows_revisions(src: Path, hub_dir: Path, capsys: pytest.Captu
     out = capsys.readouterr().out
     assert "v1" in out and "rc1 (latest)" in out and "first cut" in out
     assert H.main(["list", "--hub", str(hub_dir), "--json"]) == 0
-    import json
-
     [repo] = json.loads(capsys.readouterr().out)
     assert [r["name"] for r in repo["revisions"]] == ["v1", "rc1"]
 
