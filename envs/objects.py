@@ -1,4 +1,5 @@
-"""YCB objects: dimension-true built-in proxies (a registry) and an importer for real YCB meshes.
+"""YCB objects: dimension-true built-in proxies (a registry), the real YCB meshes shipped under ``assets/objects``
+and any mesh file (``resolve_object``).
 
 A proxy is a few primitives whose outer dimensions and total mass equal the real object's (YCB dimensions; the
 masses of the reference object files). Each object is described in its *resting frame*: origin at the centre of its
@@ -8,7 +9,7 @@ so ``rest_height`` is the origin's height above the table top.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import mujoco
@@ -16,6 +17,11 @@ import numpy as np
 
 from envs import constants as C
 from envs.errors import InvalidChoiceError, ModelBuildError
+
+VISUAL_GROUP = 2
+"""Geom group of an imported mesh's triangles (contype 0, no mass): what the cameras and the viewer show."""
+COLLISION_GROUP = 3
+"""Geom group of an imported mesh's convex pieces: hidden by default in the cameras and the viewer (Menagerie)."""
 
 # Object contact parameters of the reference collision class (spec 1.8).
 OBJECT_FRICTION = (0.5, 0.005, 0.0001)
@@ -45,6 +51,8 @@ class ObjectSpec:
     meshes: tuple[np.ndarray, ...] = field(default=(), compare=False)
     """Convex pieces (vertex arrays, object frame) for imported meshes."""
     rgba: tuple[float, float, float, float] = (0.8, 0.3, 0.2, 1.0)
+    visual: tuple[np.ndarray, np.ndarray] | None = field(default=None, compare=False)
+    """(vertices, triangles) the cameras see, for imported meshes; the convex pieces then only collide."""
 
     @property
     def rest_height(self) -> float:
@@ -88,11 +96,58 @@ PROXIES: dict[str, ObjectSpec] = {
 }
 
 
+def object_names() -> list[str]:
+    """Every object usable by name: the proxies (and registered objects) and the real meshes under ``assets/``."""
+    from envs.assets import shipped_objects
+
+    return sorted({*PROXIES, *shipped_objects()})
+
+
 def get_object(name: str) -> ObjectSpec:
-    """Look an object up in the registry (raises ``InvalidChoiceError`` naming the valid objects)."""
-    if name not in PROXIES:
-        raise InvalidChoiceError("object", name, PROXIES)
-    return PROXIES[name]
+    """An object by name: a proxy (or registered object), else a real mesh shipped under ``assets/objects``
+    (raises ``InvalidChoiceError`` naming the valid objects)."""
+    if name in PROXIES:
+        return PROXIES[name]
+    from envs.assets import load_shipped_object, shipped_objects
+
+    if name in shipped_objects():
+        return load_shipped_object(name)
+    raise InvalidChoiceError("object (or a mesh file path)", name, object_names())
+
+
+def resolve_object(ref: str, mass: float | None = None) -> ObjectSpec:
+    """``ref`` as a named object or a mesh file (``import_mesh``; ``mass`` [kg] is then required). ``mass`` given
+    with a named object replaces its mass."""
+    from envs.mesh_import import import_mesh, is_mesh_path
+
+    if mass is not None and not (mass > 0 and np.isfinite(mass)):
+        raise ModelBuildError(f"object mass must be a positive number of kg, got {mass}")
+    if ref not in PROXIES and is_mesh_path(ref):
+        if mass is None:
+            raise ModelBuildError(f"{ref} is a mesh file: give its mass (--object-mass KG / object_mass=KG)")
+        return import_mesh(ref, mass=mass)
+    obj = get_object(ref)
+    return obj if mass is None else replace(obj, mass=float(mass))
+
+
+def check_object(ref: str, mass: float | None = None) -> None:
+    """Validate an object reference cheaply (no mesh decomposition): a known name, or an existing mesh file with a
+    mass."""
+    from envs.mesh_import import MESH_SUFFIXES, is_mesh_path
+
+    if mass is not None and not (mass > 0 and np.isfinite(mass)):
+        raise ModelBuildError(f"object mass must be a positive number of kg, got {mass}")
+    if ref in PROXIES or not is_mesh_path(ref):
+        if ref not in object_names():
+            raise InvalidChoiceError("object (or a mesh file path)", ref, object_names())
+        return
+    path = Path(ref)
+    if not path.is_file():
+        raise ModelBuildError(f"mesh file not found: {path}")
+    if path.suffix.lower() not in MESH_SUFFIXES:
+        raise ModelBuildError(f"{path}: unsupported mesh format {path.suffix!r}; use one of {', '.join(MESH_SUFFIXES)}")
+    if mass is None:
+        raise ModelBuildError(f"{ref} is a mesh file: give its mass (--object-mass KG / object_mass=KG)")
 
 
 def register_object(obj: ObjectSpec, *, overwrite: bool = False) -> None:
@@ -132,7 +187,16 @@ def add_object(spec: mujoco.MjSpec, obj: ObjectSpec, pos: tuple[float, float, fl
             spec.add_mesh(name=mesh_name, uservert=np.asarray(verts, dtype=np.float64).ravel().tolist())
             geom = body.add_geom(name=f"{obj.name}_collision_{i}", type=mujoco.mjtGeom.mjGEOM_MESH,
                                  meshname=mesh_name, mass=obj.mass * vol / volumes.sum(), rgba=list(obj.rgba))
+            if obj.visual is not None:
+                geom.group = COLLISION_GROUP
             _set_object_contact(geom)
+    if obj.visual is not None:
+        verts, faces = obj.visual
+        spec.add_mesh(name=f"{obj.name}_visual", uservert=np.asarray(verts, dtype=np.float64).ravel().tolist(),
+                      userface=np.asarray(faces, dtype=np.int64).ravel().tolist(),
+                      inertia=mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL)
+        body.add_geom(name=f"{obj.name}_visual", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"{obj.name}_visual",
+                      contype=0, conaffinity=0, density=0.0, group=VISUAL_GROUP, rgba=list(obj.rgba))
     return body
 
 
@@ -149,39 +213,8 @@ def _hull_volume(verts: np.ndarray) -> float:
     return float(ConvexHull(verts).volume)
 
 
-def import_mesh(path: str | Path, *, name: str | None = None, mass: float, max_hulls: int = 16,
-                threshold: float = 0.08, up_axis: int = 2) -> ObjectSpec:
-    """Turn a real mesh file (OBJ/GLB/GLTF, metres) into an ``ObjectSpec`` with CoACD convex collision pieces.
+def import_mesh(path: str | Path, **kwargs: object) -> ObjectSpec:
+    """``envs.mesh_import.import_mesh`` (kept here for existing callers)."""
+    from envs.mesh_import import import_mesh as _import
 
-    The mesh is re-centred on its oriented bounding box and turned so the OBB's axis closest to ``up_axis`` of the
-    file is the resting frame's z (YCB files are not axis-aligned). ``threshold`` is CoACD's concavity tolerance.
-    """
-    import trimesh
-
-    path = Path(path)
-    if not path.is_file():
-        raise ModelBuildError(f"mesh file not found: {path}")
-    mesh = trimesh.load(path, force="mesh")
-    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-        raise ModelBuildError(f"no triangles in {path}")
-    to_obb = np.linalg.inv(mesh.bounding_box_oriented.primitive.transform)
-    mesh.apply_transform(to_obb)
-    # Make the OBB axis that was most aligned with the file's up axis the z axis.
-    up_in_obb = to_obb[:3, :3][:, up_axis]
-    order = np.argsort(-np.abs(up_in_obb))
-    z_axis = order[0]
-    perm = [a for a in (0, 1, 2) if a != z_axis] + [int(z_axis)]
-    mesh.vertices = mesh.vertices[:, perm] * np.where(up_in_obb[z_axis] < 0, [1, -1, -1], [1, 1, 1])
-    mesh.fix_normals()
-    hulls = _decompose(mesh, max_hulls, threshold)
-    return ObjectSpec(name=name or path.stem.replace("_textured", ""), mass=mass,
-                      extents=tuple(float(e) for e in mesh.extents), meshes=tuple(hulls))
-
-
-def _decompose(mesh, max_hulls: int, threshold: float) -> list[np.ndarray]:  # noqa: ANN001 - trimesh type
-    import coacd
-
-    coacd.set_log_level("error")
-    parts = coacd.run_coacd(coacd.Mesh(mesh.vertices, mesh.faces), threshold=threshold, max_convex_hull=max_hulls,
-                            seed=0)
-    return [np.asarray(v, dtype=np.float64) for v, _ in parts]
+    return _import(path, **kwargs)  # type: ignore[arg-type]

@@ -39,6 +39,9 @@ def _delete_unused(spec: mujoco.MjSpec) -> None:
     for body in list(spec.bodies):
         if any(m in body.name for m in _LEAF_MARKERS) and not body.bodies:
             spec.delete(body)
+
+
+def _delete_unused_meshes(spec: mujoco.MjSpec) -> None:
     used = {g.meshname for g in spec.geoms if g.meshname}
     for mesh in list(spec.meshes):
         if mesh.name not in used:
@@ -59,6 +62,7 @@ def load_icub_upper_body() -> mujoco.MjSpec:
     # The URDF's right hand is one rigid mesh with fingers; our articulated hand replaces it.
     for geom in list(spec.body("r_hand").geoms):
         spec.delete(geom)
+    _delete_unused_meshes(spec)
     for geom in spec.geoms:
         geom.contype, geom.conaffinity = C.ROBOT_CONTYPE, C.ROBOT_CONAFFINITY
         geom.rgba = [0.85, 0.85, 0.85, 1.0]
