@@ -1,25 +1,14 @@
 """A local, versioned, offline hub for datasets and checkpoints: ``python -m gpayn_data.hub push|pull|list``.
 
-The hub is a plain directory (``--hub`` / ``$GPAYN_HUB`` / ``$XDG_CACHE_HOME/gpayn/hub``, default
-``~/.cache/gpayn/hub``) holding one bare git repository per dataset or checkpoint::
-
-    <hub>/datasets/<ns>/<name>/repo.git   one commit on ``main`` + one tag per push (the tag is the revision)
-    <hub>/models/<ns>/<name>/repo.git     the same for checkpoints (folders with model.safetensors, config, ...)
-
-Git is the storage (content-addressed, deduplicated across revisions, checksummed) and the only index: a listing is
-one ``git log`` of ``main``, each commit carrying its revision's tag and ``Files``/``Bytes``/``Source`` trailers. Git
-runs with an isolated configuration and an ``info/attributes`` that unsets every filter, so a pushed folder's
-``.gitattributes``/``.gitignore`` or the user's git config never change the bytes that come back. A push snapshots
-the folder's content (symlinks followed, scratch like ``images/`` or ``.cache/`` left out) as a new revision, the next
-``vN`` or a name that must not exist yet: revisions never change. A pull checks one revision out into a staging
-directory beside ``dest``, moves it into place and writes ``.gpayn_hub_revision`` (repo, type, revision, commit) at
-its root, which ``python -m gpayn_data.inspect`` shows.
-
-Remote mode (thin, not exercised by the offline tests): with ``--remote`` and ``$GPAYN_HUB_ENDPOINT`` or
-``$HF_ENDPOINT`` set, push goes to that Hugging Face endpoint through ``huggingface_hub`` (``upload_folder``
-mirroring the folder, then ``create_tag``) and pull through ``snapshot_download``.
-
-CLI exit codes: 0 ok, 2 bad input or refused (one line on stderr), 1 internal error (storage or git failure).
+One bare git repository per dataset or checkpoint, ``<hub>/{datasets,models}/<ns>/<name>/repo.git``, under
+``--hub`` / ``$GPAYN_HUB`` / ``$XDG_CACHE_HOME/gpayn/hub`` (default ``~/.cache/gpayn/hub``). A push snapshots a
+folder (symlinks followed, scratch like ``images/`` left out) as one commit on ``main`` plus a tag, the revision: the
+next ``vN`` or a new name, never moved, so revisions are immutable. The repository is the only index: a listing is one
+``git log``, each commit carrying ``Files``/``Bytes``/``Source`` trailers. Git runs with an isolated config and an
+``info/attributes`` unsetting every filter, so a folder's ``.gitattributes`` or the user's config never change the
+bytes. A pull checks a revision out beside ``dest``, moves it in and writes ``.gpayn_hub_revision`` there, which
+``gpayn_data.inspect`` shows. ``--remote`` (thin, untested offline) goes through ``huggingface_hub`` to
+``$GPAYN_HUB_ENDPOINT`` / ``$HF_ENDPOINT`` instead. Exit codes: 0 ok, 2 bad input or refused (one line), 1 internal.
 """
 
 from __future__ import annotations
@@ -125,8 +114,8 @@ def validate_revision(revision: str) -> str:
     """A revision is a tag name: ``[A-Za-z0-9._-]``, starting alphanumeric, not a reserved word like ``latest``."""
     if not (isinstance(revision, str) and _REVISION_RE.match(revision) and ".." not in revision
             and not revision.endswith((".", ".lock")) and revision.lower() not in _RESERVED):
-        raise HubError(f"invalid revision name {revision!r}: expected letters, digits, '.', '_' or '-' (starting with "
-                       f"a letter or digit, not ending in '.' or '.lock'), and not one of {', '.join(sorted(_RESERVED))}")
+        raise HubError(f"invalid revision name {revision!r}: expected letters, digits, '.', '_' or '-' (starting "
+                       f"with a letter or digit, not ending in '.' or '.lock'), and not {', '.join(sorted(_RESERVED))}")
     return revision
 
 
@@ -160,13 +149,22 @@ def _git(git_dir: Path, *args: str, stdin: bytes | None = None, work_tree: Path 
     env = {k: v for k, v in os.environ.items() if not k.startswith("GIT_")}
     env.update(GIT_CONFIG_NOSYSTEM="1", GIT_CONFIG_GLOBAL=os.devnull, GIT_TERMINAL_PROMPT="0", LC_ALL="C", TZ="UTC",
                GIT_AUTHOR_NAME=user, GIT_AUTHOR_EMAIL=f"{user}@gpayn-hub.invalid", GIT_COMMITTER_NAME=user,
-               GIT_COMMITTER_EMAIL=f"{user}@gpayn-hub.invalid", **({"GIT_INDEX_FILE": str(index)} if index else {}))
-    tree = [f"--work-tree={work_tree}"] if work_tree else []
+               GIT_COMMITTER_EMAIL=f"{user}@gpayn-hub.invalid")
+    if index:
+        env["GIT_INDEX_FILE"] = str(index.absolute())  # git resolves a relative one inside the work tree
+    tree = [f"--work-tree={work_tree.absolute()}"] if work_tree else []
     proc = subprocess.run([exe, f"--git-dir={git_dir}", *tree, *args], input=stdin, capture_output=True, env=env)
     if proc.returncode != 0:
         err = proc.stderr.decode(errors="replace").strip().splitlines()
         raise HubStorageError(f"git {args[0]} failed in {git_dir}: {err[-1] if err else proc.returncode}")
     return proc.stdout
+
+
+def _hash(git_dir: Path, paths: Sequence[Path], *, write: bool) -> list[str]:
+    """Blob ids of the files' exact bytes (no filters), stored when ``write``."""
+    lines = b"".join(os.fsencode(p.absolute()) + b"\n" for p in paths)  # absolute: no C-quoting of a leading '"'
+    args = ["hash-object", *(["-w"] if write else []), "--no-filters", "--stdin-paths"]
+    return _git(git_dir, *args, stdin=lines).decode().split() if paths else []
 
 
 def _tree(git_dir: Path, commit: str) -> dict[str, tuple[str, int]]:
@@ -298,8 +296,7 @@ def push(local_dir: str | os.PathLike[str], repo_id: str, *, repo_type: RepoType
             raise HubError(f"revision {name!r} of {repo_type} {repo_id!r} already exists and revisions are immutable; "
                            f"existing: {', '.join(names)}; push under a new name or omit the revision to get "
                            f"{_next_auto_name(names)}")
-        paths = b"".join(os.fsencode(p.absolute()) + b"\n" for _, p in files)
-        shas = _git(git_dir, "hash-object", "-w", "--no-filters", "--stdin-paths", stdin=paths).decode().split()
+        shas = _hash(git_dir, [p for _, p in files], write=True)
         listing = b"".join(f"{'100755' if os.access(p, os.X_OK) else '100644'} {sha}\t{rel}".encode() + b"\0"
                            for (rel, p), sha in zip(files, shas, strict=True))
         with tempfile.TemporaryDirectory(dir=git_dir.parent, prefix=".push-") as tmp:
@@ -309,7 +306,7 @@ def push(local_dir: str | os.PathLike[str], repo_id: str, *, repo_type: RepoType
         trailers = f"Files: {len(files)}\nBytes: {sum(p.stat().st_size for _, p in files)}\nSource: {src.resolve()}"
         commit = _git(git_dir, "commit-tree", tree, *(["-p", head] if head else []), "-m",
                       message or _default_message(name), "-m", trailers).decode().strip()
-        _git(git_dir, "update-ref", "refs/heads/main", commit)  # a kill before the tag leaves an untagged, unlisted commit
+        _git(git_dir, "update-ref", "refs/heads/main", commit)  # killed before the tag: an unlisted commit
         _git(git_dir, "tag", name, commit)  # refuses an existing tag: the immutability backstop
     logger.info("pushed %s %s@%s: %d files", repo_type, repo_id, name, len(files))
     return name
@@ -347,11 +344,8 @@ def pull(repo_id: str, *, revision: str = LATEST, dest: str | os.PathLike[str], 
         record = {"repo_id": repo_id, "repo_type": repo_type, "revision": rev.name, "commit": rev.commit,
                   "hub": str(root)}
         (staged / REVISION_FILE).write_text(json.dumps(record, indent=2) + "\n")
-        if existing:
-            _move_over(staged, target)
-        elif target.is_dir():  # empty: perhaps a mount point or a symlink, so fill it rather than replace it
-            for child in staged.iterdir():
-                child.rename(target / child.name)
+        if target.is_dir():  # fill it (a mount point, a symlink, or --overwrite), moving file by file
+            shutil.copytree(staged, target, dirs_exist_ok=True, copy_function=os.replace)
         else:
             staged.rename(target)
     if (previous.get("repo_id"), previous.get("repo_type")) == (repo_id, repo_type) and previous.get("commit"):
@@ -361,34 +355,20 @@ def pull(repo_id: str, *, revision: str = LATEST, dest: str | os.PathLike[str], 
 
 
 def _read_record(root: Path) -> dict[str, str]:
-    with contextlib.suppress(OSError, ValueError):
-        data = json.loads((root / REVISION_FILE).read_text())
-        return data if isinstance(data, dict) else {}
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        return dict(json.loads((root / REVISION_FILE).read_text()))
     return {}
-
-
-def _move_over(staged: Path, target: Path) -> None:
-    files = [p for p in sorted(staged.rglob("*")) if p.is_file()]
-    for path in files:  # refuse before moving anything if a user directory sits where a file must go
-        if (target / path.relative_to(staged)).is_dir():
-            raise HubError(f"cannot pull into {target}: {path.relative_to(staged).as_posix()!r} is a directory there "
-                           f"but a file in the revision")
-    for path in files:
-        (target / path.relative_to(staged)).parent.mkdir(parents=True, exist_ok=True)
-        path.replace(target / path.relative_to(staged))
 
 
 def _remove_stale(git_dir: Path, old: str, new: str, target: Path) -> None:
     """Remove the files ``old`` brought that ``new`` lacks, if unmodified (the hub keeps them); log the rest."""
     before, after = _tree(git_dir, old), _tree(git_dir, new)
-    stale = [rel for rel in before if rel not in after and (target / rel).is_file()]
-    paths = b"".join(os.fsencode((target / rel).absolute()) + b"\n" for rel in stale)
-    shas = _git(git_dir, "hash-object", "--no-filters", "--stdin-paths", stdin=paths).decode().split() if stale else []
-    kept = [rel for rel, sha in zip(stale, shas, strict=True) if sha != before[rel][0]]
-    for rel in set(stale) - set(kept):
-        (target / rel).unlink()
-    if kept:
-        logger.warning("kept %d modified file(s) in %s that this revision lacks, e.g. %r", len(kept), target, kept[0])
+    stale = [target / rel for rel in before if rel not in after and (target / rel).is_file()]
+    for path, sha in zip(stale, _hash(git_dir, stale, write=False), strict=True):
+        if sha == before[path.relative_to(target).as_posix()][0]:
+            path.unlink()
+        else:
+            logger.warning("kept %s: modified, and not part of this revision", path)
 
 
 def list_repos(hub: str | os.PathLike[str] | None = None, repo_type: RepoType | None = None) -> list[RepoInfo]:
@@ -410,10 +390,10 @@ def list_revisions(repo_id: str, *, repo_type: RepoType = "dataset",
 
 
 def _endpoint() -> str:
-    for var in ENV_ENDPOINTS:
-        if os.environ.get(var):
-            return os.environ[var]
-    raise HubError(f"remote mode needs a Hugging Face endpoint in ${' or $'.join(ENV_ENDPOINTS)}; none is set")
+    endpoint = next((os.environ[v] for v in ENV_ENDPOINTS if os.environ.get(v)), None)
+    if endpoint is None:
+        raise HubError(f"remote mode needs a Hugging Face endpoint in ${' or $'.join(ENV_ENDPOINTS)}; none is set")
+    return endpoint
 
 
 def _push_remote(src: Path, repo_id: str, repo_type: str, message: str | None, revision: str | None,
@@ -423,17 +403,15 @@ def _push_remote(src: Path, repo_id: str, repo_type: str, message: str | None, r
     api = HfApi(endpoint=_endpoint())
     api.create_repo(repo_id, repo_type=repo_type, exist_ok=True)
     tags = sorted(t.name for t in api.list_repo_refs(repo_id, repo_type=repo_type).tags)
-    name = revision or _next_auto_name(tags)
+    name, text = revision or _next_auto_name(tags), message or _default_message(revision or _next_auto_name(tags))
     if name in tags:
         raise HubError(f"revision {name!r} of {repo_type} {repo_id!r} already exists at {_endpoint()}; existing: "
                        f"{', '.join(tags)}")
-    ignore = [q for p in exclude for q in ([p[1:], f"{p[1:]}/*"] if p.startswith("/")
-                                           else [p, f"*/{p}", f"{p}/*", f"*/{p}/*"])]
-    # delete_patterns="*" makes the remote commit mirror the folder (a snapshot), like a local push.
-    commit = api.upload_folder(folder_path=src, repo_id=repo_id, repo_type=repo_type, delete_patterns="*",
-                               commit_message=message or _default_message(name), ignore_patterns=ignore)
-    api.create_tag(repo_id, tag=name, revision=commit.oid, tag_message=message or _default_message(name),
-                   repo_type=repo_type)
+    ignore = [q for p in exclude
+              for q in ([p[1:], f"{p[1:]}/*"] if p[0] == "/" else [p, f"*/{p}", f"{p}/*", f"*/{p}/*"])]
+    commit = api.upload_folder(folder_path=src, repo_id=repo_id, repo_type=repo_type, commit_message=text,
+                               ignore_patterns=ignore, delete_patterns="*")  # "*": the commit mirrors the folder
+    api.create_tag(repo_id, tag=name, revision=commit.oid, tag_message=text, repo_type=repo_type)
     return name
 
 
@@ -451,66 +429,48 @@ class _ArgumentParser(argparse.ArgumentParser):
         self.exit(2, f"error: {self.prog}: {message} (see --help)\n")
 
 
-def _human(n: int) -> str:
-    for unit in ("B", "KiB", "MiB"):
-        if n < 1024:
-            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
-        n /= 1024  # type: ignore[assignment]
-    return f"{n:.1f} GiB"
-
-
 def _table(rows: list[list[str]]) -> str:
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     return "".join("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() + "\n" for r in rows)
 
 
-def _as_json(infos: Sequence[RepoInfo]) -> str:
-    return json.dumps([{"repo_id": i.repo_id, "repo_type": i.repo_type, "path": str(i.path),
-                        "revisions": [dataclasses.asdict(r) for r in i.revisions]} for i in infos], indent=2) + "\n"
+def _describe(verb: str, args: argparse.Namespace, repo_id: str, name: str, where: object) -> str:
+    if args.remote:
+        return f"{verb} {args.type} {repo_id}@{name} ({_endpoint()})\n"
+    rev = _pick_revision(_require_repo(hub_root(args.hub), repo_id, args.type), name)
+    return f"{verb} {args.type} {repo_id}@{rev.name} ({rev.files} files, {rev.total_bytes / 2**20:.1f} MiB) {where}\n"
 
 
 def _cmd_push(args: argparse.Namespace) -> str:
     repo_id, at = resolve(args.repo_id) if "@" in args.repo_id else (validate_repo_id(args.repo_id), None)
-    if at is not None and args.revision is not None and at != args.revision:
-        raise HubError(f"two revisions given: {args.repo_id!r} and --revision {args.revision!r}")
-    if at == LATEST:
-        raise HubError("'latest' is not a revision name one can push; omit it to get the next vN")
+    if at == LATEST or (at and args.revision and at != args.revision):
+        raise HubError(f"cannot push {args.repo_id!r} with --revision {args.revision!r}: give one new revision name "
+                       "(not 'latest'), or none to get the next vN")
     name = push(args.local_dir, repo_id, repo_type=args.type, hub=args.hub, message=args.message,
                 revision=args.revision or at, exclude=(*DEFAULT_EXCLUDE, *args.exclude), remote=args.remote)
-    if args.remote:
-        return f"pushed {args.type} {repo_id}@{name} to {_endpoint()}\n"
-    rev = _pick_revision(_require_repo(hub_root(args.hub), repo_id, args.type), name)
-    return f"pushed {args.type} {repo_id}@{name} ({rev.files} files, {_human(rev.total_bytes)}) to {hub_root(args.hub)}\n"
+    return _describe("pushed", args, repo_id, name, f"to {hub_root(args.hub)}")
 
 
 def _cmd_pull(args: argparse.Namespace) -> str:
     repo_id, revision = resolve(args.repo_id)
     dest = pull(repo_id, revision=revision, dest=args.dest, repo_type=args.type, hub=args.hub,
                 overwrite=args.overwrite, remote=args.remote)
-    if args.remote:
-        return f"pulled {args.type} {repo_id}@{revision} into {dest}\n"
-    rev = _pick_revision(_require_repo(hub_root(args.hub), repo_id, args.type), _read_record(dest)["revision"])
-    return f"pulled {args.type} {repo_id}@{rev.name} ({rev.files} files, {_human(rev.total_bytes)}) into {dest}\n"
+    return _describe("pulled", args, repo_id, _read_record(dest).get("revision", revision), f"into {dest}")
 
 
 def _cmd_list(args: argparse.Namespace) -> str:
     root = hub_root(args.hub)
     if args.repo_id is None:
-        repos = list_repos(root, args.type)
-        if args.json or not repos:
-            return _as_json(repos) if args.json else f"no repos in hub {root}\n"
-        return _table([["TYPE", "REPO", "REVISIONS", "LATEST", "SIZE", "UPDATED"]] + [
-            [r.repo_type, r.repo_id, " ".join(v.name for v in r.revisions[-6:]), r.revisions[-1].name,
-             _human(r.revisions[-1].total_bytes), r.revisions[-1].timestamp] for r in repos])
-    repo_id = validate_repo_id(args.repo_id)
-    types = [args.type] if args.type else [t for t in REPO_TYPES if _repo_info(root, repo_id, t).revisions]
-    infos = [_require_repo(root, repo_id, t) for t in types or ["dataset"]]
+        infos = list_repos(root, args.type)
+    else:
+        types = [args.type] if args.type else [t for t in REPO_TYPES if _repo_info(root, args.repo_id, t).revisions]
+        infos = [_require_repo(root, args.repo_id, t) for t in types or ["dataset"]]
     if args.json:
-        return _as_json(infos)
-    return "".join(f"{i.repo_type} {i.repo_id} ({len(i.revisions)} revisions) in {i.path}\n" + _table(
-        [["REVISION", "PUSHED", "FILES", "SIZE", "COMMIT", "MESSAGE"]] + [
-            [r.name + (" (latest)" if r is i.latest else ""), r.timestamp, str(r.files), _human(r.total_bytes),
-             r.commit[:12], r.message] for r in i.revisions]) for i in infos)
+        return json.dumps([{**dataclasses.asdict(i), "path": str(i.path)} for i in infos], indent=2) + "\n"
+    rows = [[i.repo_type, i.repo_id, r.name + (" (latest)" if r is i.latest else ""), r.timestamp, str(r.files),
+             f"{r.total_bytes / 2**20:.1f} MiB", r.commit[:12], r.message] for i in infos for r in i.revisions]
+    head = ["TYPE", "REPO", "REVISION", "PUSHED", "FILES", "SIZE", "COMMIT", "MESSAGE"]
+    return _table([head, *rows]) if rows else f"no repos in hub {root}\n"
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -519,28 +479,26 @@ def _parser() -> argparse.ArgumentParser:
     common.add_argument("-v", "--verbose", action="count", default=0, help="log progress (-vv: debug, tracebacks)")
     common.add_argument("--hub", default=None, help=f"hub directory (default ${ENV_HUB} or ~/.cache/gpayn/hub)")
     sub = ap.add_subparsers(dest="command", required=True, help="what to do")
-    p = sub.add_parser("push", parents=[common], help="snapshot a folder as a new immutable revision")
-    p.add_argument("local_dir", type=Path, help="folder to snapshot (a dataset root or a checkpoint folder)")
-    p.add_argument("repo_id", help="namespace/name (namespace/name@REV is the same as --revision REV)")
-    p.add_argument("--revision", default=None, help="tag name for the new revision (default: next vN)")
-    p.add_argument("--message", "-m", default=None, help="note stored with the revision")
-    p.add_argument("--exclude", action="append", default=[], metavar="PATTERN",
-                   help=f"also leave out matching names ('/x' anchors at the root); always excluded: "
-                        f"{' '.join(DEFAULT_EXCLUDE)}")
-    p.set_defaults(func=_cmd_push)
-    q = sub.add_parser("pull", parents=[common], help="materialise one revision into a directory")
-    q.add_argument("repo_id", metavar="REPO_ID[@REV]", help="namespace/name, optionally @revision (default latest)")
-    q.add_argument("--dest", type=Path, required=True, help="directory to write the revision into")
-    q.add_argument("--overwrite", action="store_true", help="allow a non-empty --dest")
-    q.set_defaults(func=_cmd_pull)
-    for s in (p, q):
-        s.add_argument("--type", choices=REPO_TYPES, default="dataset", help="dataset (default) or model")
-        s.add_argument("--remote", action="store_true", help="use $GPAYN_HUB_ENDPOINT/$HF_ENDPOINT instead")
-    ls = sub.add_parser("list", parents=[common], help="list repos, or the revisions of one repo")
-    ls.add_argument("repo_id", nargs="?", default=None, help="list this repo's revisions (default: list the repos)")
-    ls.add_argument("--type", choices=REPO_TYPES, default=None, help="only datasets or only models")
-    ls.add_argument("--json", action="store_true", help="machine-readable output")
-    ls.set_defaults(func=_cmd_list)
+    push_p = sub.add_parser("push", parents=[common], help="snapshot a folder as a new immutable revision")
+    push_p.add_argument("local_dir", type=Path, help="folder to snapshot (a dataset root or a checkpoint folder)")
+    push_p.add_argument("repo_id", help="namespace/name (namespace/name@REV is the same as --revision REV)")
+    push_p.add_argument("--revision", default=None, help="tag name for the new revision (default: next vN)")
+    push_p.add_argument("--message", "-m", default=None, help="note stored with the revision")
+    push_p.add_argument("--exclude", action="append", default=[], metavar="PATTERN",
+                        help=f"also leave out matching names ('/x' anchors at the root); always: {DEFAULT_EXCLUDE}")
+    pull_p = sub.add_parser("pull", parents=[common], help="materialise one revision into a directory")
+    pull_p.add_argument("repo_id", metavar="REPO_ID[@REV]", help="namespace/name[@revision] (default latest)")
+    pull_p.add_argument("--dest", type=Path, required=True, help="directory to write the revision into")
+    pull_p.add_argument("--overwrite", action="store_true", help="allow a non-empty --dest")
+    list_p = sub.add_parser("list", parents=[common], help="list repos, or the revisions of one repo")
+    list_p.add_argument("repo_id", nargs="?", help="list this repo's revisions (default: list the repos)")
+    list_p.add_argument("--type", choices=REPO_TYPES, default=None, help="only datasets or only models")
+    list_p.add_argument("--json", action="store_true", help="machine-readable output")
+    for p, func in ((push_p, _cmd_push), (pull_p, _cmd_pull), (list_p, _cmd_list)):
+        p.set_defaults(func=func)
+        if p is not list_p:
+            p.add_argument("--type", choices=REPO_TYPES, default="dataset", help="dataset (default) or model")
+            p.add_argument("--remote", action="store_true", help="use $GPAYN_HUB_ENDPOINT/$HF_ENDPOINT instead")
     return ap
 
 
@@ -555,20 +513,14 @@ def main(argv: list[str] | None = None) -> int:
     try:
         sys.stdout.write(args.func(args))
         return 0
-    except HubStorageError as exc:
-        logger.debug("internal error", exc_info=True)
-        sys.stderr.write(f"internal error: {exc}\n")
-        return 1
-    except GpaynError as exc:
-        sys.stderr.write(f"error: {exc}\n")
-        return 2
     except KeyboardInterrupt:
         sys.stderr.write("interrupted\n")
         return 130
-    except Exception as exc:
-        logger.debug("internal error", exc_info=True)
-        sys.stderr.write(f"internal error: {type(exc).__name__}: {exc} (run with -vv for the traceback)\n")
-        return 1
+    except Exception as exc:  # noqa: BLE001 - every failure becomes one line; -vv logs the traceback
+        logger.debug("failed", exc_info=True)
+        bad_input = isinstance(exc, GpaynError) and not isinstance(exc, HubStorageError)
+        sys.stderr.write(f"error: {exc}\n" if bad_input else f"internal error: {type(exc).__name__}: {exc}\n")
+        return 2 if bad_input else 1
 
 
 if __name__ == "__main__":

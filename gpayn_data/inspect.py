@@ -19,10 +19,8 @@ from pathlib import Path
 from typing import Any
 
 from envs.errors import cli_main
+from gpayn_data.hub import REVISION_FILE as HUB_REVISION_FILE
 from gpayn_data.metadata import DatasetError, default_root, episodes, read_collection
-
-HUB_REVISION_FILE = ".gpayn_hub_revision"
-"""Written at the dataset root by a hub pull; names the revision the folder was pulled at."""
 
 
 def resolve_root(repo_id: str, root: str | Path | None) -> Path:
@@ -47,6 +45,7 @@ def _read_info(root: Path) -> dict:
 
 
 def _hub_revision(root: Path) -> str | None:
+    """``repo@revision`` that ``gpayn_data.hub pull`` recorded at the dataset root (None: not pulled from a hub)."""
     path = root / HUB_REVISION_FILE
     if not path.is_file():
         return None
@@ -56,7 +55,7 @@ def _hub_revision(root: Path) -> str | None:
     except json.JSONDecodeError:
         return text.splitlines()[0] if text else None
     if isinstance(data, dict):
-        return str(data.get("revision", text))
+        return f"{data['repo_id']}@{data['revision']}" if "repo_id" in data else str(data.get("revision", text))
     return str(data)
 
 

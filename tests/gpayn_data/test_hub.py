@@ -221,7 +221,7 @@ def test_cli_push_list_pull_and_exit_codes(src: Path, hub_dir: Path, tmp_path: P
     assert "ns/cli@v1" in res.stdout
     res = run_cli("list", "--hub", str(hub_dir))
     assert res.returncode == 0, res.stderr
-    assert "ns/cli" in res.stdout and "v1" in res.stdout and "REVISIONS" in res.stdout
+    assert "ns/cli" in res.stdout and "v1 (latest)" in res.stdout and "REVISION" in res.stdout
     res = run_cli("pull", "ns/cli@v1", "--dest", str(tmp_path / "out"), "--hub", str(hub_dir))
     assert res.returncode == 0, res.stderr
     assert tree(tmp_path / "out") == expected and record(tmp_path / "out") == ("ns/cli", "dataset", "v1")
@@ -335,3 +335,11 @@ def test_remote_push_is_a_thin_wrapper(src: Path, hub_dir: Path, monkeypatch: py
     assert by_name["create_tag"] == {"repo_id": "ns/ds", "tag": "v2", "revision": "abc123", "tag_message": "m",
                                      "repo_type": "dataset"}
     assert not hub_dir.exists()  # nothing local
+
+
+def test_relative_hub_and_dest_paths(src: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # As gpayn_policies.checkpoint pulls into outputs/hub/<repo>@<rev> relative to the working directory.
+    monkeypatch.chdir(tmp_path)
+    assert H.push(Path("src"), "ns/rel", repo_type="model", hub="hub") == "v1"
+    out = H.pull("ns/rel", revision="v1", dest=Path("outputs/hub/ns/rel@v1"), repo_type="model", hub="hub")
+    assert tree(out) == pushed_view(src) and record(out) == ("ns/rel", "model", "v1")

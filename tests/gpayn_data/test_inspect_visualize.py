@@ -91,9 +91,13 @@ def test_inspect_info_versions_and_hub_revision(state_ds: Path, tmp_path: Path) 
     feats = {f["name"]: (f["dtype"], f["shape"]) for f in d["features"]}
     assert feats["observation.state"] == ("float32", [23]) and feats["episode.object"] == ("string", [1])
     assert d["size_mb"] > 0 and json.dumps(d)  # JSON-serialisable
-    (root / inspect.HUB_REVISION_FILE).write_text("v2\n")
-    assert inspect.info(STATE_REPO, root)["versions"]["hub_revision"] == "v2"
-    assert "v2" in inspect.summary_text(inspect.info(STATE_REPO, root))
+    # A pull records its revision and inspect shows it.
+    from gpayn_data import hub
+
+    assert hub.push(root, STATE_REPO, hub=tmp_path / "hub") == "v1"
+    pulled = hub.pull(STATE_REPO, dest=tmp_path / "pulled", hub=tmp_path / "hub")
+    assert inspect.info(STATE_REPO, pulled)["versions"]["hub_revision"] == f"{STATE_REPO}@v1"
+    assert f"{STATE_REPO}@v1" in inspect.summary_text(inspect.info(STATE_REPO, pulled))
 
 
 @pytest.mark.parametrize("case", ["unknown_repo", "missing_root", "not_a_dataset", "broken_info"])
