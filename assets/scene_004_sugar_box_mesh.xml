@@ -24,6 +24,7 @@
     <mesh name="sim_sea_2-5_r_forearm_prt-binary" content_type="model/stl" file="icub/meshes/sim_sea_2-5_r_forearm_prt-binary.stl" scale="0.001 0.001 0.001"/>
     <mesh name="sim_sea_2-5_r_wrist_pitch_prt-binary" content_type="model/stl" file="icub/meshes/sim_sea_2-5_r_wrist_pitch_prt-binary.stl" scale="0.001 0.001 0.001"/>
     <mesh name="004_sugar_box_mesh_hull_0" content_type="model/obj" file="objects/004_sugar_box_mesh/collision_0.obj"/>
+    <mesh name="004_sugar_box_mesh_visual" content_type="model/obj" file="objects/004_sugar_box_mesh/visual.obj" inertia="shell"/>
   </asset>
 
   <worldbody>
@@ -212,6 +213,7 @@
       <inertial pos="0.000285442 0.000150868 -0.000842475" quat="0.999979 0.00166755 0.00260801 0.00567327" mass="0.514" diaginertia="0.00166885 0.00139372 0.00043427"/>
       <joint name="004_sugar_box_mesh_joint" type="free"/>
       <geom name="004_sugar_box_mesh_collision_0" quat="1 0 0 0" type="mesh" conaffinity="3" condim="6" group="3" friction="0.5" solref="0.004" rgba="0.9 0.85 0.6 1" mass="0.514" mesh="004_sugar_box_mesh_hull_0"/>
+      <geom name="004_sugar_box_mesh_visual" type="mesh" contype="0" conaffinity="8" group="2" rgba="0.9 0.85 0.6 1" density="0" mesh="004_sugar_box_mesh_visual"/>
     </body>
     <frame pos="-0.68 0 0.9">
       <geom name="table_collision" size="0.5 1 0.05" type="box" conaffinity="3" rgba="0.6 0.45 0.3 1"/>

@@ -25,6 +25,7 @@
     <mesh name="sim_sea_2-5_r_wrist_pitch_prt-binary" content_type="model/stl" file="icub/meshes/sim_sea_2-5_r_wrist_pitch_prt-binary.stl" scale="0.001 0.001 0.001"/>
     <mesh name="006_mustard_bottle_mesh_hull_0" content_type="model/obj" file="objects/006_mustard_bottle_mesh/collision_0.obj"/>
     <mesh name="006_mustard_bottle_mesh_hull_1" content_type="model/obj" file="objects/006_mustard_bottle_mesh/collision_1.obj"/>
+    <mesh name="006_mustard_bottle_mesh_visual" content_type="model/obj" file="objects/006_mustard_bottle_mesh/visual.obj" inertia="shell"/>
   </asset>
 
   <worldbody>
@@ -214,6 +215,7 @@
       <joint name="006_mustard_bottle_mesh_joint" type="free"/>
       <geom name="006_mustard_bottle_mesh_collision_0" type="mesh" conaffinity="3" condim="6" group="3" friction="0.5" solref="0.004" rgba="0.95 0.8 0.1 1" mass="0.334592" mesh="006_mustard_bottle_mesh_hull_0"/>
       <geom name="006_mustard_bottle_mesh_collision_1" quat="1 0 0 0" type="mesh" conaffinity="3" condim="6" group="3" friction="0.5" solref="0.004" rgba="0.95 0.8 0.1 1" mass="0.268408" mesh="006_mustard_bottle_mesh_hull_1"/>
+      <geom name="006_mustard_bottle_mesh_visual" type="mesh" contype="0" conaffinity="8" group="2" rgba="0.95 0.8 0.1 1" density="0" mesh="006_mustard_bottle_mesh_visual"/>
     </body>
     <frame pos="-0.68 0 0.9">
       <geom name="table_collision" size="0.5 1 0.05" type="box" conaffinity="3" rgba="0.6 0.45 0.3 1"/>

@@ -31,6 +31,7 @@
     <mesh name="010_potted_meat_can_mesh_hull_5" content_type="model/obj" file="objects/010_potted_meat_can_mesh/collision_5.obj"/>
     <mesh name="010_potted_meat_can_mesh_hull_6" content_type="model/obj" file="objects/010_potted_meat_can_mesh/collision_6.obj"/>
     <mesh name="010_potted_meat_can_mesh_hull_7" content_type="model/obj" file="objects/010_potted_meat_can_mesh/collision_7.obj"/>
+    <mesh name="010_potted_meat_can_mesh_visual" content_type="model/obj" file="objects/010_potted_meat_can_mesh/visual.obj" inertia="shell"/>
   </asset>
 
   <worldbody>
@@ -226,6 +227,7 @@
       <geom name="010_potted_meat_can_mesh_collision_5" quat="1 0 0 0" type="mesh" conaffinity="3" condim="6" group="3" friction="0.5" solref="0.004" rgba="0.2 0.35 0.8 1" mass="0.00807217" mesh="010_potted_meat_can_mesh_hull_5"/>
       <geom name="010_potted_meat_can_mesh_collision_6" quat="1 0 0 0" type="mesh" conaffinity="3" condim="6" group="3" friction="0.5" solref="0.004" rgba="0.2 0.35 0.8 1" mass="0.00487818" mesh="010_potted_meat_can_mesh_hull_6"/>
       <geom name="010_potted_meat_can_mesh_collision_7" quat="1 0 0 0" type="mesh" conaffinity="3" condim="6" group="3" friction="0.5" solref="0.004" rgba="0.2 0.35 0.8 1" mass="0.0043286" mesh="010_potted_meat_can_mesh_hull_7"/>
+      <geom name="010_potted_meat_can_mesh_visual" quat="1 0 0 0" type="mesh" contype="0" conaffinity="8" group="2" rgba="0.2 0.35 0.8 1" density="0" mesh="010_potted_meat_can_mesh_visual"/>
     </body>
     <frame pos="-0.68 0 0.9">
       <geom name="table_collision" size="0.5 1 0.05" type="box" conaffinity="3" rgba="0.6 0.45 0.3 1"/>

@@ -13,7 +13,10 @@ from envs.observation import OBS_MODES
 @dataclass
 class EnvConfig:
     object: str = "004_sugar_box"
-    """YCB object name (see ``envs.objects.PROXIES``)."""
+    """Object name (``envs.objects.object_names()``: the proxies and the real meshes such as ``004_sugar_box_mesh``)
+    or the path of a mesh file (OBJ/GLB/GLTF/STL/PLY, metres; ``object_mass`` then required)."""
+    object_mass: float | None = None
+    """Mass [kg] of a mesh-file object; with a named object it replaces the object's mass."""
     grasp_generator: str = "true_pose"
     """Registered grasp generator that gives the episode's grasp pose."""
     obs_mode: Literal["state", "vision"] = "state"
@@ -35,14 +38,14 @@ class EnvConfig:
     """``paper``: -1 on every non-success end, IK failure included; ``reference``: IK failure ends with the shaped
     reward and no penalty, as the reference code (``envs.reward.REWARD_VARIANTS``)."""
     max_reset_attempts: int = 20
-    """Object poses tried at reset before giving up with an error."""
+    """Object poses tried at reset before the episode is given up as ``no_reachable_grasp`` (it then ends at its
+    first step, truncated, without reward; see ``ICubGraspEnv.reset``)."""
 
     def __post_init__(self) -> None:
         from envs.grasping import available_generators
-        from envs.objects import PROXIES
+        from envs.objects import check_object
 
-        if self.object not in PROXIES:
-            raise InvalidChoiceError("object", self.object, PROXIES)
+        check_object(self.object, self.object_mass)
         if self.obs_mode not in OBS_MODES:
             raise InvalidChoiceError("observation mode", self.obs_mode, OBS_MODES)
         if self.grasp_generator not in available_generators():

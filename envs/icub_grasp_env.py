@@ -22,10 +22,10 @@ from envs.config import EnvConfig
 from envs.errors import GpaynError
 from envs.grasping import GraspProposal, GraspScene, NoGraspFound, make_generator
 from envs.ik import ArmIK
-from envs.objects import get_object
+from envs.objects import resolve_object
 from envs.observation import STATE_SPEC, observation_spec
 from envs.perception.camera import HeadCamera
-from envs.reward import StepOutcome, is_goal, shaped_reward, step_outcome
+from envs.reward import NO_GRASP_CAUSE, StepOutcome, is_goal, shaped_reward, step_outcome
 from envs.robot.hand import HAND_ACTUATOR_SPECS, hand_joint_qpos
 from envs.rotations import matrix_to_quat, matrix_to_ypr, yaw_matrix, ypr_to_matrix
 from envs.scene import build_scene
@@ -68,16 +68,16 @@ class ICubGraspEnv(gym.Env):
                  include_images: bool = False, render_mode: str | None = None, seed: int | None = None,
                  max_episode_steps: int = C.MAX_EPISODE_STEPS, clip_weights: str | None = None,
                  clip_device: str = "cpu", reward: str = "paper", encode_clip: bool = True,
-                 rotation: bool = True) -> None:
+                 rotation: bool = True, object_mass: float | None = None) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"unknown render_mode {render_mode!r}; valid choices: None, 'rgb_array'")
-        self.config = EnvConfig(object=object, grasp_generator=grasp_generator,
+        self.config = EnvConfig(object=object, object_mass=object_mass, grasp_generator=grasp_generator,
                                 obs_mode=obs_mode,  # type: ignore[arg-type]
                                 include_images=include_images, max_episode_steps=max_episode_steps,
                                 clip_weights=clip_weights, clip_device=clip_device,
                                 reward=reward, encode_clip=encode_clip, rotation=rotation)
         self.render_mode = render_mode
-        self.object = get_object(object)
+        self.object = resolve_object(object, object_mass)
         self.model = build_scene(self.object)
         self.data = mujoco.MjData(self.model)
         self.ik = ArmIK()
@@ -97,6 +97,7 @@ class ICubGraspEnv(gym.Env):
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(len(self.action_dims),), dtype=np.float32)
         self.observation_space = self._make_observation_space()
         self.proposal: GraspProposal | None = None
+        self._no_grasp = False
         self._seed = seed
         self.steps = 0
 
@@ -252,13 +253,13 @@ class ICubGraspEnv(gym.Env):
         if seed is None and self._seed is not None:
             seed, self._seed = self._seed, None
         super().reset(seed=seed)
+        self._no_grasp = False
         for attempt in range(1, self.config.max_reset_attempts + 1):
             if self._try_reset():
                 break
             log.debug("reset attempt %d found no reachable grasp; resampling the object pose", attempt)
         else:
-            raise GpaynError(f"no reachable grasp for {self.object.name} after {self.config.max_reset_attempts} "
-                             f"object poses (generator {self.generator.name})")
+            self._give_up_reset(seed)
         self.steps = 0
         touch = self.touch()
         p = self.proposal
@@ -266,9 +267,36 @@ class ICubGraspEnv(gym.Env):
             "grasp_generator": p.generator, "grasp_position": p.position.copy(),
             "grasp_quaternion": matrix_to_quat(p.rotation), "pregrasp_position": p.pregrasp_position(),
             "object_center": p.object_center.copy(), "object_init_pose": self._object_init_pose.copy(),
-            "grasp_score": p.score, "grasp_time_s": p.elapsed_s,
+            "grasp_score": p.score, "grasp_time_s": p.elapsed_s, "grasp_found": not self._no_grasp,
         }
         return self._observation(touch, first=True), info
+
+    def _give_up_reset(self, seed: int | None) -> None:
+        """No reachable grasp on any of ``max_reset_attempts`` object poses: rather than raise out of ``reset`` (which
+        would stop a vector env, a collection or a training run), start an episode that ends at its first step with
+        cause ``no_reachable_grasp`` (truncated, reward 0, nothing simulated). The robot waits in its initial posture
+        beside the last object pose; the proposal is a placeholder at the object (score -inf)."""
+        log.warning("no reachable grasp for %s after %d object poses (generator %s, seed %s): the episode ends at its "
+                    "first step with cause %s", self.object.name, self.config.max_reset_attempts,
+                    self.generator.name, seed, NO_GRASP_CAUSE)
+        m, d = self.model, self.data
+        pose = self._object_init_pose.copy()
+        mujoco.mj_resetData(m, d)
+        d.qpos[:] = self._init_qpos
+        d.ctrl[:] = self._init_ctrl
+        d.qpos[self._obj_qadr:self._obj_qadr + 7] = pose
+        mujoco.mj_forward(m, d)
+        self._no_grasp = True
+        centre = pose[:3].copy()
+        self.proposal = GraspProposal(position=centre, rotation=np.eye(3), object_center=centre,
+                                      score=-math.inf, generator=self.generator.name)
+        self._object_center = centre
+        self._object_center_f32 = centre.astype(np.float32)
+        pos, rot = self.eef_pose()
+        self._target_pos, self._target_ypr = pos, matrix_to_ypr(rot)
+        self._n_contacts, self._touched_2 = 0, False
+        self._dist = self._hand_axis_distance()
+        self._lift_target_z = pose[2] + C.LIFT_HEIGHT
 
     def _place_object(self) -> None:
         rng = self.np_random
@@ -331,6 +359,11 @@ class ICubGraspEnv(gym.Env):
     def step(self, action: np.ndarray):
         if self.proposal is None:
             raise GpaynError("call reset() before step()")
+        if self._no_grasp:  # the episode that reset gave up on ends here, as a recorded failure with its cause
+            self.steps += 1
+            info = {"cause": NO_GRASP_CAUSE, "is_success": False, "n_contacts": self._n_contacts,
+                    "object_z": float(self.data.qpos[self._obj_qadr + 2]), "ik_fallback": False}
+            return self._observation(self.touch()), 0.0, False, True, info
         a = np.zeros(C.ACTION_DIM)
         a[self.action_dims] = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
         ik_failed = self._apply(a * ACTION_SCALE)

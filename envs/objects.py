@@ -19,9 +19,12 @@ from envs import constants as C
 from envs.errors import InvalidChoiceError, ModelBuildError
 
 VISUAL_GROUP = 2
-"""Geom group of an imported mesh's triangles (contype 0, no mass): what the cameras and the viewer show."""
+"""Geom group of an imported mesh's triangles (no contact, no mass): what the cameras and the viewer show."""
 COLLISION_GROUP = 3
 """Geom group of an imported mesh's convex pieces: hidden by default in the cameras and the viewer (Menagerie)."""
+VISUAL_CONAFFINITY = 1 << 3
+"""The visual mesh's conaffinity: a bit no geom's contype has, so it never collides, yet it is not
+``contype = conaffinity = 0``, which the compiler's ``discardvisual`` (on since the URDF import) would drop."""
 
 # Object contact parameters of the reference collision class (spec 1.8).
 OBJECT_FRICTION = (0.5, 0.005, 0.0001)
@@ -196,7 +199,7 @@ def add_object(spec: mujoco.MjSpec, obj: ObjectSpec, pos: tuple[float, float, fl
                       userface=np.asarray(faces, dtype=np.int64).ravel().tolist(),
                       inertia=mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL)
         body.add_geom(name=f"{obj.name}_visual", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"{obj.name}_visual",
-                      contype=0, conaffinity=0, density=0.0, group=VISUAL_GROUP, rgba=list(obj.rgba))
+                      contype=0, conaffinity=VISUAL_CONAFFINITY, density=0.0, group=VISUAL_GROUP, rgba=list(obj.rgba))
     return body
 
 

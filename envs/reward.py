@@ -24,8 +24,14 @@ class StepOutcome:
         return self.cause == "success"
 
 
-CAUSES = ("success", "moved_object", "fell", "ik_failure", "timeout", "sim_unstable")
-"""``sim_unstable``: MuJoCo diverged and reset its state; the episode is truncated without reward."""
+NO_GRASP_CAUSE = "no_reachable_grasp"
+CAUSES = ("success", "moved_object", "fell", "ik_failure", "timeout", "sim_unstable", NO_GRASP_CAUSE)
+"""``sim_unstable``: MuJoCo diverged and reset its state; the episode is truncated without reward.
+``no_reachable_grasp``: reset found no reachable grasp on any object pose it tried; the episode is truncated at its
+first step without reward or simulation (``ICubGraspEnv.reset``).
+"""
+UNLEARNABLE_CAUSES = ("sim_unstable", NO_GRASP_CAUSE)
+"""Causes whose final transition is never stored or learned from (no real dynamics behind it)."""
 
 
 def shaped_reward(*, n_contacts: int, prev_n_contacts: int, dz: float, touched_2_before: bool, dist: float,

@@ -23,7 +23,10 @@ def parse_args(argv: list[str] | None) -> CollectConfig:
     ap = argparse.ArgumentParser(prog="python -m gpayn_data.collect", description=__doc__.splitlines()[0])
     ap.add_argument("--repo", required=True, help="dataset repo id, e.g. local/icub_sugar")
     ap.add_argument("--root", type=Path, default=None, help="dataset directory (default datasets/<repo>)")
-    ap.add_argument("--object", default="004_sugar_box", help="object name(s), comma separated")
+    ap.add_argument("--object", default="004_sugar_box",
+                    help="object name(s), comma separated: a proxy (004_sugar_box, ...), a real mesh "
+                         "(004_sugar_box_mesh, ...) or a mesh file (OBJ/GLB/GLTF/STL/PLY, metres; needs --object-mass)")
+    ap.add_argument("--object-mass", type=float, default=None, help="mass [kg] of the mesh-file objects")
     ap.add_argument("--generator", default="superquadric", help="grasp generator (superquadric, vgn, true_pose)")
     ap.add_argument("--episodes", type=int, default=20, help="target number of episodes (default 20)")
     ap.add_argument("--seed", type=int, default=0,
@@ -40,6 +43,7 @@ def parse_args(argv: list[str] | None) -> CollectConfig:
     logging.basicConfig(level=logging.INFO if a.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     return CollectConfig(repo_id=a.repo, root=a.root, objects=[o for o in a.object.split(",") if o],
+                         object_mass=a.object_mass,
                          generator=a.generator, episodes=a.episodes, seed=a.seed, workers=a.workers,
                          images=a.images, clip=a.clip, resume=a.resume, checkpoint_every=a.checkpoint_every,
                          max_episode_steps=a.max_episode_steps)

@@ -21,8 +21,13 @@ class EpisodeRecord:
 
 def make_env(object_name: str, generator: str, *, images: bool, clip: bool,
              max_episode_steps: int = 2000) -> ICubGraspEnv:
-    return ICubGraspEnv(object=object_name, grasp_generator=generator, obs_mode="vision" if clip else "state",
-                        include_images=images, max_episode_steps=max_episode_steps)
+    """The env of one ``CollectConfig.objects`` entry: a name, or a mesh file with its mass (``mesh_ref``)."""
+    from gpayn_data.collect_config import split_object_ref
+
+    ref, mass = split_object_ref(object_name)
+    return ICubGraspEnv(object=ref, object_mass=mass, grasp_generator=generator,
+                        obs_mode="vision" if clip else "state", include_images=images,
+                        max_episode_steps=max_episode_steps)
 
 
 def record_episode(env: ICubGraspEnv, demo: ScriptedDemonstrator, seed: int) -> EpisodeRecord:

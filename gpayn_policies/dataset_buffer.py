@@ -20,6 +20,7 @@ import torch
 from envs import constants as C
 from envs.observation import ObsMode, observation_spec
 from envs.perception.flare import flare_from_episode_embeddings
+from envs.reward import UNLEARNABLE_CAUSES
 from gpayn_data import features as F
 from gpayn_data.metadata import default_root
 from gpayn_policies.buffer import Batch, ReplayBuffer
@@ -76,7 +77,8 @@ def load_transitions(root: str | Path | None = None, *, repo_id: str | None = No
 
     The last frame of an episode that ended because the simulation diverged (cause ``sim_unstable``) is dropped: its
     next state is the one MuJoCo reset to, and bootstrapping from it would teach the critic a jump that never
-    happens.
+    happens. So is the single frame of an episode whose reset found no reachable grasp (``no_reachable_grasp``:
+    nothing was simulated).
     """
     root = Path(root) if root is not None else default_root(repo_id or "")
     check_dataset(root, mode)
@@ -110,9 +112,9 @@ def load_transitions(root: str | Path | None = None, *, repo_id: str | None = No
     keep = np.ones(len(obs), dtype=bool)
     if "episode.cause" in cols:
         cause = np.asarray(table.column("episode.cause").to_pylist(), dtype=object)[order]
-        keep &= ~(last & (cause == "sim_unstable"))
+        keep &= ~(last & np.isin(cause, UNLEARNABLE_CAUSES))
     if not keep.all():
-        log.info("dropped %d diverged-simulation end frames", int((~keep).sum()))
+        log.info("dropped %d end frames of diverged simulations or unreachable grasps", int((~keep).sum()))
     dev = torch.device(device)
 
     def t(a: np.ndarray) -> torch.Tensor:

@@ -21,7 +21,9 @@ FLAGS = {  # flag -> (config key, type, help)
     "--dataset-root": ("dataset_root", str, "dataset folder (default datasets/<repo>)"),
     "--dataset-revision": ("dataset_revision", str, "local-hub revision of the dataset (pulled once)"),
     "--env": ("env", str, "Gymnasium env id (default gpayn/ICubGrasp-v0; any Box env, e.g. Pendulum-v1)"),
-    "--object": ("object", str, "YCB object of the grasping env (default 004_sugar_box)"),
+    "--object": ("object", str, "object of the grasping env: a proxy (default 004_sugar_box), a real mesh "
+                 "(004_sugar_box_mesh, ...) or a mesh file (OBJ/GLB/GLTF/STL/PLY, metres; needs --object-mass)"),
+    "--object-mass": ("object_mass", float, "mass [kg] of a mesh-file --object"),
     "--generator": ("generator", str, "grasp generator: superquadric, vgn, true_pose"),
     "--obs": ("obs", str, "observations: state (23-d) or vision (23-d + 2560-d CLIP/Flare, the paper's)"),
     "--steps": ("steps", int, "online env steps (paper 5e6)"),

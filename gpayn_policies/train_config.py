@@ -32,6 +32,9 @@ class TrainConfig:
     dataset_revision: str | None = None
     """Hub revision of the dataset (pulled from the local hub); None = the local copy as it is."""
     object: str = "004_sugar_box"
+    """Object name (``envs.objects.object_names()``) or a mesh file (``object_mass`` then required)."""
+    object_mass: float | None = None
+    """Mass [kg] of a mesh-file ``object`` (a named object keeps its own unless this is given)."""
     generator: str = "superquadric"
     obs: Literal["state", "vision"] = "vision"
     steps: int = 5_000_000
@@ -92,6 +95,13 @@ class TrainConfig:
             raise PolicyConfigError(f"learner must be thread or process, got {self.learner!r}")
         if self.threads is not None and self.threads < 1:
             raise PolicyConfigError(f"threads must be >= 1, got {self.threads}")
+        if self.is_grasp_env:
+            from envs.mesh_import import is_mesh_path
+            from envs.objects import PROXIES, check_object
+
+            check_object(self.object, self.object_mass)
+            if self.object not in PROXIES and is_mesh_path(self.object):  # resumes and evaluations run from anywhere
+                self.object = str(Path(self.object).resolve())
         if self.obs not in ("state", "vision"):
             raise PolicyConfigError(f"obs must be 'state' or 'vision', got {self.obs!r}")
         if self.device.startswith("cuda"):

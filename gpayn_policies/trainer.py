@@ -37,6 +37,7 @@ import torch
 from tqdm import tqdm
 
 from envs.make import vector_env
+from envs.reward import UNLEARNABLE_CAUSES
 from gpayn_policies.buffer import Batch
 from gpayn_policies.dataset_buffer import load_transitions
 from gpayn_policies.errors import NonFiniteLossError, PolicyConfigError
@@ -59,7 +60,7 @@ def env_kwargs(cfg: TrainConfig, render: bool = False) -> dict:
     """Constructor options of one env process (vision envs send their images; CLIP runs batched here)."""
     if not cfg.is_grasp_env:
         return {}
-    return {"object": cfg.object, "grasp_generator": cfg.generator, "obs_mode": cfg.obs,
+    return {"object": cfg.object, "object_mass": cfg.object_mass, "grasp_generator": cfg.generator, "obs_mode": cfg.obs,
             "max_episode_steps": cfg.max_episode_steps, "reward": cfg.reward, "rotation": cfg.rotation,
             "encode_clip": False, "render_mode": "rgb_array" if render else None}
 
@@ -254,7 +255,8 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
                     real_next = next_obs.copy()
                     real_next[done] = final
                     causes = _final_flags(infos, "cause", cfg.num_envs, "")
-                    keep &= causes != "sim_unstable"  # MuJoCo reset the state: no transition to learn from
+                    # sim_unstable: MuJoCo reset the state; no_reachable_grasp: nothing was simulated
+                    keep &= ~np.isin(causes, UNLEARNABLE_CAUSES)
                     episodes += int(done.sum())
                     successes += int((_final_flags(infos, "is_success", cfg.num_envs, False) & done).sum())
                 rows = (obs, actions, rewards.astype(np.float32), real_next, terms, truncs)
