@@ -2,6 +2,8 @@
 
 Runs N seeded episodes (seeds 0..N-1) per pair and prints success rate, mean episode length (all / successful),
 grasp-generator time per call and the failure causes, as a table and as markdown (``--markdown FILE``).
+The objects are the five proxies and the three real YCB meshes shipped under ``assets/objects`` (``*_mesh``); a
+reset that finds no reachable grasp counts as a failure with cause ``no_reachable_grasp``.
 Run: python benchmarks/demo_success.py [--episodes 10] [--generators superquadric,vgn] [--workers 2]
 """
 
@@ -15,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-OBJECTS = ("004_sugar_box", "006_mustard_bottle", "010_potted_meat_can", "021_bleach_cleanser", "035_power_drill")
+OBJECTS = ("004_sugar_box", "006_mustard_bottle", "010_potted_meat_can", "021_bleach_cleanser", "035_power_drill",
+           "004_sugar_box_mesh", "006_mustard_bottle_mesh", "010_potted_meat_can_mesh")
 
 
 def run_pair(obj: str, generator: str, episodes: int) -> dict:
@@ -58,8 +61,10 @@ def main() -> None:
         lines.append(f"| {r['generator']} | {r['object']} | {r['success']:.2f} | {r['mean_length']:.0f} | "
                      f"{r['mean_length_success']:.0f} | {r['gen_time_s']:.3f} | {causes} |")
     for g in args.generators.split(","):
-        rates = [r["success"] for r in results if r["generator"] == g]
-        lines.append(f"| {g} | **mean over objects** | **{np.mean(rates):.2f}** | | | | |")
+        for label, real in (("proxies", False), ("real meshes", True)):
+            rates = [r["success"] for r in results if r["generator"] == g and r["object"].endswith("_mesh") == real]
+            if rates:
+                lines.append(f"| {g} | **mean over {label}** | **{np.mean(rates):.2f}** | | | | |")
     text = "\n".join(lines)
     print(text)
     print(f"episodes per pair: {args.episodes}, seeds 0..{args.episodes - 1}")

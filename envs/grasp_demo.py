@@ -25,7 +25,10 @@ def main(argv: list[str] | None = None) -> int:
     from envs.errors import GpaynError
 
     ap = argparse.ArgumentParser(prog="python -m envs.grasp_demo", description=__doc__.splitlines()[0])
-    ap.add_argument("--object", default="004_sugar_box", help="YCB object (default 004_sugar_box)")
+    ap.add_argument("--object", default="004_sugar_box",
+                    help="object: a proxy (default 004_sugar_box), a real mesh (004_sugar_box_mesh, ...) or a mesh "
+                         "file (OBJ/GLB/GLTF/STL/PLY, metres; needs --object-mass)")
+    ap.add_argument("--object-mass", type=float, default=None, help="mass [kg] of a mesh-file --object")
     ap.add_argument("--generator", default="true_pose", help="grasp generator: true_pose (default), superquadric, vgn")
     ap.add_argument("--seed", type=int, default=0, help="episode seed (object pose)")
     ap.add_argument("--out", type=Path, default=Path("outputs/grasp_demo"),
@@ -36,7 +39,8 @@ def main(argv: list[str] | None = None) -> int:
         from envs import ICubGraspEnv
         from envs.demonstrator import ScriptedDemonstrator
 
-        env = ICubGraspEnv(object=args.object, grasp_generator=args.generator, render_mode="rgb_array")
+        env = ICubGraspEnv(object=args.object, object_mass=args.object_mass, grasp_generator=args.generator,
+                           render_mode="rgb_array")
         obs, info = env.reset(seed=args.seed)
     except (GpaynError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
