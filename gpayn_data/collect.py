@@ -51,21 +51,13 @@ def parse_args(argv: list[str] | None) -> CollectConfig:
 
 def prepare(cfg: CollectConfig) -> tuple[bool, list[dict], dict | None]:
     """Decide create vs resume; returns (create, existing episode rows, existing collection record)."""
-    from gpayn_data.metadata import read_collection
-    from gpayn_data.writer import EpisodeSpool, open_for_append
+    from gpayn_data.spool import existing_collection, open_for_append
 
     root = cfg.root
     assert root is not None
-    if not root.exists() or not any(root.iterdir()):
-        if root.exists():
-            root.rmdir()  # LeRobot refuses to create into an existing (even empty) directory
-        if EpisodeSpool(root).dir.is_dir() and not cfg.resume:
-            raise GpaynError(f"{EpisodeSpool(root).dir} holds finished episodes of an interrupted run; pass --resume "
-                             "to keep them (or remove that folder to start over)")
-        return True, [], None
-    collection = read_collection(root)
+    collection = existing_collection(root, resume=cfg.resume, run="run", choose="--root/--repo")
     if collection is None:
-        raise GpaynError(f"{root} exists but is not a gpayn dataset; choose another --root/--repo")
+        return True, [], None
     interrupted = collection["runs"] and collection["runs"][-1]["status"] != "complete"
     same = collection["config"] == cfg.dataset_config()
     if not cfg.resume and not (interrupted and same):

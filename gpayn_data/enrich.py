@@ -203,8 +203,7 @@ def _last_enrich(collection: dict) -> dict | None:
 
 def prepare(cfg: EnrichConfig, src: Source) -> tuple[bool, list[dict], dict]:
     """Create vs resume the output; returns (create, its finished episode rows, its collection record)."""
-    from gpayn_data.metadata import read_collection
-    from gpayn_data.writer import EpisodeSpool, open_for_append
+    from gpayn_data.spool import existing_collection, open_for_append
 
     out = cfg.out_root
     assert out is not None
@@ -212,16 +211,9 @@ def prepare(cfg: EnrichConfig, src: Source) -> tuple[bool, list[dict], dict]:
         raise GpaynError(f"{src.root} already stores observation.clip; drop --clip (--images alone keeps its features)")
     fresh = {"format_version": src.collection.get("format_version", 1), "config": _out_config(src, cfg),
              "runs": [dict(r) for r in src.collection["runs"]]}
-    if not out.exists() or not any(out.iterdir()):
-        if out.exists():
-            out.rmdir()  # LeRobot refuses to create into an existing (even empty) directory
-        if EpisodeSpool(out).dir.is_dir() and not cfg.resume:
-            raise GpaynError(f"{EpisodeSpool(out).dir} holds finished episodes of an interrupted enrich; pass --resume "
-                             "to keep them (or remove that folder to start over)")
-        return True, [], fresh
-    collection = read_collection(out)
+    collection = existing_collection(out, resume=cfg.resume, run="enrich", choose="--out-repo/--out-root")
     if collection is None:
-        raise GpaynError(f"{out} exists but is not a gpayn dataset; choose another --out-repo/--out-root")
+        return True, [], fresh
     if not cfg.resume:
         raise GpaynError(f"dataset already exists at {out}; pass --resume to continue it (nothing was changed)")
     if collection["config"] != fresh["config"]:

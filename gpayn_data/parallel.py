@@ -28,16 +28,25 @@ class WorkerError(GpaynError):
     """A collection worker process died or failed (exit 1: not the user's input)."""
 
 
-def _worker(cfg_dict: dict, shard_root: str, start: int, end: int, feats: dict, q: mp.Queue) -> None:
+def _worker(index: int, cfg_dict: dict, shard_root: str, start: int, end: int, feats: dict, q: mp.Queue) -> None:
+    """Record one shard; an error goes to the collecting process as one line (``("error", index, text)``), exit 1."""
+    try:
+        _record_shard(cfg_dict, Path(shard_root), start, end, feats, q)
+    except Exception as exc:  # noqa: BLE001 - any failure of the worker is reported by the collecting process
+        q.put(("error", index, " ".join(f"{type(exc).__name__}: {exc}".split())))
+        raise SystemExit(1) from None
+
+
+def _record_shard(cfg_dict: dict, root: Path, start: int, end: int, feats: dict, q: mp.Queue) -> None:
     from gpayn_data.collect_config import CollectConfig
-    from gpayn_data.writer import EpisodeWriter, Interrupted, open_for_append, record_into
+    from gpayn_data.spool import open_for_append
+    from gpayn_data.writer import EpisodeWriter, Interrupted, record_into
 
     cfg = CollectConfig(**cfg_dict)
-    root = Path(shard_root)
     parent = os.getppid()
 
     def report(row: dict) -> None:
-        q.put(row)
+        q.put(("row", row))
         if os.getppid() != parent:  # the collecting process died (e.g. SIGKILL): finalize and stop
             raise Interrupted("the collecting process is gone")
 
@@ -48,7 +57,7 @@ def _worker(cfg_dict: dict, shard_root: str, start: int, end: int, feats: dict, 
         writer = EpisodeWriter(f"local/{root.name}", root, feats, create=rows is None,
                                checkpoint_every=cfg.checkpoint_every, rows=rows)
         for row in writer.rows[len(writer.rows) - writer.recovered:]:
-            q.put(row)  # recovered from the spool: done
+            q.put(("row", row))  # recovered from the spool: done
         with contextlib.suppress(Interrupted):
             record_into(writer, cfg, range(start + writer.num_episodes, end), report)
 
@@ -86,30 +95,52 @@ def collect_in_shards(cfg, feats: dict, create: bool, rows: list[dict], collecti
                                              "max_episode_steps")}
     ctx = mp.get_context("spawn")
     q: mp.Queue = ctx.Queue()
-    procs = [ctx.Process(target=_worker, args=(cfg_dict, str(r), s, e, feats, q), daemon=False)
-             for r, (s, e) in zip(shard_roots, blocks, strict=True)]
+    procs = [ctx.Process(target=_worker, args=(i, cfg_dict, str(r), s, e, feats, q), daemon=False)
+             for i, (r, (s, e)) in enumerate(zip(shard_roots, blocks, strict=True))]
     for p in procs:
         p.start()
+    errors: dict[int, str] = {}
     try:
         while any(p.is_alive() for p in procs) or not q.empty():
             with contextlib.suppress(queue.Empty):
-                progress.update(q.get(timeout=0.5))
+                kind, *payload = q.get(timeout=0.5)
+                if kind == "row":
+                    progress.update(payload[0])
+                else:
+                    errors[payload[0]] = payload[1]
     except KeyboardInterrupt:
         for p in procs:
             p.join(timeout=60)
         raise
     for p in procs:
         p.join()
-    failed = [(i, p.exitcode) for i, p in enumerate(procs) if p.exitcode != 0]
-    if failed:  # the shards stay; --resume finishes them
-        i, code = failed[0]
-        how = f"was killed by signal {-code}" if code < 0 else f"failed with exit code {code}"
-        raise WorkerError(f"collection worker {i} ({shard_roots[i].name}) {how}; its finished episodes are kept in "
-                          f"{shards}: run the same command with --resume to finish")
-    counts = [len(episodes(root=r)) if (r / "meta/info.json").is_file() else 0 for r in shard_roots]
-    if counts != [e - s for s, e in blocks]:
-        raise KeyboardInterrupt("a worker stopped early")  # interrupted (SIGINT/SIGTERM); --resume finishes
+    _check_workers(procs, errors, shard_roots, [e - s for s, e in blocks], shards)
     return _merge(cfg, create, rows, collection, shard_roots, shards, start_run, write_collection, episodes)
+
+
+def _check_workers(procs: list, errors: dict[int, str], shard_roots: list[Path], wanted: list[int],
+                   shards: Path) -> None:
+    """Raise ``WorkerError`` naming the first worker that failed, was killed or stopped short, with its own error.
+
+    The collecting process was not interrupted (that raises ``KeyboardInterrupt`` before), so a worker that stopped
+    early got a signal of its own (e.g. ``kill`` of its pid): a failure of the run, exit 1, not an interruption.
+    """
+    from gpayn_data.metadata import episodes
+
+    for i, (p, root, n) in enumerate(zip(procs, shard_roots, wanted, strict=True)):
+        done = len(episodes(root=root)) if (root / "meta/info.json").is_file() else 0
+        if i in errors:
+            how = f"failed: {errors[i]}"
+        elif p.exitcode and p.exitcode < 0:
+            how = f"was killed by signal {-p.exitcode}"
+        elif p.exitcode:
+            how = f"failed with exit code {p.exitcode}"
+        elif done != n:
+            how = f"stopped after {done} of its {n} episodes (it was sent SIGINT/SIGTERM)"
+        else:
+            continue
+        raise WorkerError(f"collection worker {i} ({root.name}) {how}; its finished episodes are kept in {shards}: "
+                          "run the same command with --resume to finish")
 
 
 def _merge(cfg, create, rows, collection, shard_roots, shards, start_run, write_collection,  # noqa: ANN001, ANN202

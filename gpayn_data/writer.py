@@ -1,37 +1,29 @@
-"""Write demonstration episodes into a LeRobot v3.0 dataset, durably.
+"""Write demonstration episodes into a LeRobot v3.0 dataset, in durable segments.
 
 LeRobot writes parquet footers only at ``finalize()``, and a finalized ``LeRobotDataset`` object cannot take more
 episodes (it would reopen and overwrite its last files). So the writer works in *segments*: it finalizes every
 ``checkpoint_every`` episodes and reopens the dataset (LeRobot's resume path, which starts new files). SIGINT and
 SIGTERM are deferred while an episode is being written and then stop the collection cleanly: the episode in flight
-(still in memory) is dropped and everything finished is finalized.
-
-A hard kill (SIGKILL, power loss) loses at most the episode in flight: every finished episode is first written to
-a *spool* next to the dataset (``.<name>.spool/<index>.pkl``, atomically) and removed from it only once a
-finalization made it durable in the dataset. On resume, ``open_for_append`` drops the dataset's unfinalized tail
-(``repair_dataset``; before the first finalization that is the whole folder) and the writer re-adds the spooled
-episodes, in order, before recording new ones.
+(still in memory) is dropped and everything finished is finalized. Each episode goes through the spool first
+(``gpayn_data.spool``), so a hard kill loses at most the episode in flight.
 """
 
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
-import os
-import pickle
-import shutil
 import signal
 import warnings
 from pathlib import Path
-
-import pandas as pd
-import pyarrow.parquet as pq
+from typing import TYPE_CHECKING
 
 from envs import constants as C
 from gpayn_data import faults
 from gpayn_data.metadata import DatasetError, write_episode_table
-from gpayn_data.recorder import EpisodeRecord
+from gpayn_data.spool import EpisodeSpool
+
+if TYPE_CHECKING:
+    from gpayn_data.recorder import EpisodeRecord
 
 log = logging.getLogger(__name__)
 
@@ -106,66 +98,6 @@ def open_dataset(repo_id: str, root: Path):
     return LeRobotDataset(repo_id, root=root, video_backend="pyav")
 
 
-class EpisodeSpool:
-    """Finished episodes kept on disk until a finalization makes them durable in the dataset."""
-
-    def __init__(self, root: Path) -> None:
-        self.dir = Path(root).parent / f".{Path(root).name}.spool"
-
-    def put(self, index: int, record: EpisodeRecord) -> None:
-        self.dir.mkdir(parents=True, exist_ok=True)
-        tmp = self.dir / f".{index:07d}.tmp"
-        with tmp.open("wb") as f:
-            pickle.dump(record, f, protocol=pickle.HIGHEST_PROTOCOL)
-            f.flush()
-            os.fsync(f.fileno())
-        tmp.replace(self.dir / f"{index:07d}.pkl")
-
-    def _files(self) -> list[tuple[int, Path]]:
-        return sorted((int(p.stem), p) for p in self.dir.glob("*.pkl")) if self.dir.is_dir() else []
-
-    def pending(self, start: int) -> list[EpisodeRecord]:
-        """The spooled episodes ``start, start + 1, ...`` (stopping at the first gap)."""
-        out = []
-        for index, path in self._files():
-            if index < start:
-                continue
-            if index != start + len(out):
-                break
-            with path.open("rb") as f:
-                out.append(pickle.load(f))  # noqa: S301 - our own files, written by ``put``
-        return out
-
-    def release(self, below: int) -> None:
-        """Forget the episodes ``< below`` (finalized); the folder goes when it is empty."""
-        for index, path in self._files():
-            if index < below:
-                path.unlink()
-        if self.dir.is_dir() and not any(self.dir.iterdir()):
-            self.dir.rmdir()
-
-
-def open_for_append(root: Path) -> list[dict] | None:
-    """The episode rows of the dataset at ``root`` after dropping its unfinalized tail, or None when nothing durable
-    is there (no dataset yet, or killed before its first finalization: the folder is removed) and it must be
-    created. The spool, outside the folder, keeps the finished episodes either way."""
-    from gpayn_data.metadata import episodes
-
-    root = Path(root)
-    if not (root / "meta/info.json").is_file():
-        if root.exists():
-            shutil.rmtree(root)
-        return None
-    kept = repair_dataset(root)
-    if kept >= 0:
-        log.warning("repaired %s after an unclean stop: %d finalized episodes kept", root, kept)
-    if not sorted((root / "meta/episodes").glob("chunk-*/file-*.parquet")):
-        log.warning("%s holds no finalized episode; starting it again (finished episodes are in the spool)", root)
-        shutil.rmtree(root)
-        return None
-    return episodes(root=root).to_dict("records")
-
-
 class EpisodeWriter:
     """Appends ``EpisodeRecord``s to one dataset; ``rows`` mirrors the per-episode table.
 
@@ -230,16 +162,16 @@ class EpisodeWriter:
             self.ds.add_frame(frame)
         with _fast_embed_images():
             self.ds.save_episode()
+        self.rows.append({"episode_index": len(self.rows), **record.row})  # at once: ``close`` after an error
+        self._pending += 1  # finalizes what LeRobot holds, and the table must match it
         faults.hit("saved", self.root.name)
-        self.rows.append({"episode_index": len(self.rows), **record.row})
-        self._pending += 1
         if self._pending >= self.checkpoint_every:
             self.checkpoint()
 
     def checkpoint(self) -> None:
         """Finalize what is written (durable on disk), release it from the spool, let the next write reopen."""
         if self.ds is not None:
-            if os.environ.get(faults.ENV_VAR):  # the test point between the data and the metadata footers
+            if faults.active():  # the test point between the data and the metadata footers
                 close_meta = self.ds.meta._close_writer  # noqa: SLF001
 
                 def close_with_fault() -> None:
@@ -285,63 +217,3 @@ def record_into(writer: EpisodeWriter, cfg, episodes: range, on_episode) -> None
             env.close()
 
 
-def _parquet_ok(path: Path) -> bool:
-    try:
-        pq.ParquetFile(path)
-        return True
-    except Exception:  # noqa: BLE001 - any read failure means a broken file
-        return False
-
-
-def repair_dataset(root: Path) -> int:
-    """Drop the unfinalized tail of a dataset left by a hard kill; returns the number of episodes kept.
-
-    Footer-less parquet files (data and episode metadata) are deleted, together with data and video files that no
-    remaining episode references; ``info.json`` counters and ``stats.json`` are recomputed from what is left.
-    """
-    from lerobot.datasets.compute_stats import aggregate_stats
-    from lerobot.datasets.utils import write_stats
-
-    root = Path(root)
-    broken = [p for p in sorted(root.glob("**/*.parquet")) if p.parent.name != "meta" and not _parquet_ok(p)]
-    if not broken:
-        return -1
-    for p in broken:
-        log.warning("removing unfinalized file %s", p)
-        p.unlink()
-    meta_files = sorted((root / "meta/episodes").glob("chunk-*/file-*.parquet"))
-    eps = pd.concat([pd.read_parquet(p) for p in meta_files]) if meta_files else pd.DataFrame()
-    eps = eps.sort_values("episode_index").reset_index(drop=True) if len(eps) else eps
-    keep = set()
-    if len(eps):
-        keep = {("data", int(c), int(f)) for c, f in zip(eps["data/chunk_index"], eps["data/file_index"], strict=True)}
-    for p in sorted((root / "data").glob("chunk-*/file-*.parquet")):
-        c, f = int(p.parent.name.split("-")[1]), int(p.stem.split("-")[1])
-        if ("data", c, f) not in keep:
-            log.warning("removing data file without episode metadata %s", p)
-            p.unlink()
-    video_cols = [c for c in eps.columns if c.startswith("videos/") and c.endswith("/chunk_index")]
-    for col in video_cols:
-        key = col.removeprefix("videos/").removesuffix("/chunk_index")
-        used = {(int(c), int(f)) for c, f in zip(eps[col], eps[f"videos/{key}/file_index"], strict=True)}
-        for p in sorted((root / "videos" / key).glob("chunk-*/file-*.mp4")):
-            if (int(p.parent.name.split("-")[1]), int(p.stem.split("-")[1])) not in used:
-                p.unlink()
-    info_path = root / "meta/info.json"
-    info = json.loads(info_path.read_text())
-    n = len(eps)
-    info["total_episodes"] = n
-    info["total_frames"] = int(eps["length"].sum()) if n else 0
-    info["splits"] = {"train": f"0:{n}"}
-    info_path.write_text(json.dumps(info, indent=4))
-    if n:
-        per_episode = []
-        for _, row in eps.iterrows():
-            stats: dict = {}
-            for col in eps.columns:
-                if col.startswith("stats/"):
-                    _, feat, stat = col.split("/", 2)
-                    stats.setdefault(feat, {})[stat] = row[col]
-            per_episode.append(stats)
-        write_stats(aggregate_stats(per_episode), root)
-    return n

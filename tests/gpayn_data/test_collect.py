@@ -163,6 +163,28 @@ def test_two_workers_give_the_same_dataset(three: Path, tmp_path: Path) -> None:
     assert not any(p.name.startswith(".") for p in root.parent.iterdir())  # shards merged and cleaned up
 
 
+@pytest.mark.slow
+def test_a_failing_worker_is_reported_with_its_own_error_and_exit_1(tmp_path: Path, capfd,
+                                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    """An ordinary error in one worker of ``--workers 2`` (not a kill, not Ctrl-C): its message, exit 1, and the
+    shards stay for ``--resume``, which finishes the dataset (GPAYN_REDUCED=1 skips the resume: ~40 s less here;
+    test_crash_safety resumes after a worker's death)."""
+    root, short = tmp_path / "failing", ("--episodes", "2", "--workers", "2", "--max-episode-steps", "5")
+    monkeypatch.setenv("GPAYN_FAIL_AT", "saved:1@shard-001")  # the spawned workers inherit it
+    assert _collect(root, *short) == 1
+    err = capfd.readouterr().err
+    errors = [line for line in err.splitlines() if "error:" in line]
+    assert len(errors) == 1 and "Traceback" not in err and "interrupted" not in err, err[-2000:]
+    assert ("collection worker 1 (shard-001) failed: InjectedFault: injected fault at 'saved' (hit 1) in shard-001; "
+            "its finished episodes are kept in") in errors[0], errors[0]
+    assert (root.parent / f".{root.name}.shards" / "plan.json").is_file()
+    if os.environ.get("GPAYN_REDUCED") == "1":
+        return
+    monkeypatch.delenv("GPAYN_FAIL_AT")
+    assert _collect(root, *short, "--resume") == 0
+    assert list(episodes(root=root)["seed"]) == [0, 1]
+
+
 _HARD_STOP = """
 import os, sys
 from pathlib import Path
@@ -183,7 +205,7 @@ os._exit(0)  # as a hard kill: episode 2 is written but never finalized
 def test_repair_drops_only_the_unfinalized_segment(tmp_path: Path) -> None:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    from gpayn_data.writer import repair_dataset
+    from gpayn_data.spool import repair_dataset
 
     root = tmp_path / "hard"
     subprocess.run([sys.executable, "-c", _HARD_STOP, str(root)], check=True, timeout=300)
