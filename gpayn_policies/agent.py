@@ -95,6 +95,8 @@ class SACAgent:
             layer_norm=cfg.critic_layer_norm,
         ).to(self.device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        self.actor_ema = copy.deepcopy(self.actor).requires_grad_(False) if cfg.actor_ema_tau > 0 else None
+        """The averaged actor (``cfg.actor_ema_tau``), or None."""
 
         self.log_alpha = torch.tensor(math.log(cfg.initial_alpha), device=self.device, requires_grad=True)
         self.target_entropy = cfg.resolved_target_entropy(action_dim)
@@ -108,6 +110,11 @@ class SACAgent:
     @property
     def alpha(self) -> float:
         return float(self.log_alpha.detach().exp())
+
+    @property
+    def policy_actor(self) -> SquashedGaussianActor:
+        """The actor evaluation and deployment act with: the averaged one when configured, else the online one."""
+        return self.actor_ema if self.actor_ema is not None else self.actor
 
     @torch.inference_mode()
     def act(self, obs: Tensor, deterministic: bool = False, *, actor: SquashedGaussianActor | None = None,
@@ -135,6 +142,10 @@ class SACAgent:
         self.num_updates += 1
         if self.num_updates % self.cfg.target_update_interval == 0:
             self.polyak_update(self.cfg.tau)
+        if self.actor_ema is not None:
+            with torch.no_grad():
+                for ema, online in zip(self.actor_ema.parameters(), self.actor.parameters(), strict=True):
+                    ema.lerp_(online, self.cfg.actor_ema_tau)
         if self.cfg.check_finite:
             self._check_finite(metrics)
         return UpdateMetrics(metrics)
@@ -203,6 +214,7 @@ class SACAgent:
             "actor": self.actor.state_dict(),
             "critic": self.critic.state_dict(),
             "critic_target": self.critic_target.state_dict(),
+            **({"actor_ema": self.actor_ema.state_dict()} if self.actor_ema is not None else {}),
             "log_alpha": self.log_alpha.detach().clone(),
             "actor_optimizer": self.actor_optimizer.state_dict(),
             "critic_optimizer": self.critic_optimizer.state_dict(),
@@ -215,6 +227,8 @@ class SACAgent:
         self.actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])
         self.critic_target.load_state_dict(state["critic_target"])
+        if self.actor_ema is not None:
+            self.actor_ema.load_state_dict(state["actor_ema"])
         with torch.no_grad():
             self.log_alpha.copy_(state["log_alpha"])
         self.actor_optimizer.load_state_dict(state["actor_optimizer"])

@@ -47,6 +47,7 @@ A G-PAYN-family grasping policy for the simulated iCub right hand (gpayn), train
 | network | 2 x {cfg.sac.hidden_sizes[0]} ReLU (actor and each critic), batch {cfg.sac.batch_size} |
 | update schedule | {schedule} |
 | entropy temperature | initial {cfg.sac.initial_alpha:g}, target entropy {cfg.sac.target_entropy}, {"learned" if cfg.sac.learn_alpha else "fixed"} |
+| evaluated actor | {f"averaged (Polyak, tau {cfg.sac.actor_ema_tau:g} per update)" if cfg.sac.actor_ema_tau > 0 else "online (the paper's)"} |
 | matmul precision | {resolve_precision(cfg.sac.matmul_precision, cfg.device)} (configured `{cfg.sac.matmul_precision}`) |
 | reward | `{cfg.reward}` ({"-1 on every non-success end, IK failure included" if cfg.reward == "paper" else "reference code: IK failure ends without a penalty"}) |
 | seed / device | {cfg.seed} / {cfg.device} |

@@ -59,6 +59,10 @@ class SACConfig:
     critic_layer_norm: bool = False
     """LayerNorm after every hidden layer of the critics (before the ReLU), as RLPD: it bounds how far Q-values can
     extrapolate to actions the data never took. The paper's critics have none."""
+    actor_ema_tau: float = 0.0
+    """Polyak factor of an averaged copy of the actor, updated after every gradient step, that evaluation and the
+    saved policy act with: ema <- (1 - tau) * ema + tau * actor. 0 (the paper's) evaluates the online actor; 0.005
+    averages over ~200 updates, so a deterministic policy does not jump with each update round."""
     log_std_min: float = -20.0
     """Lower clamp of the actor's log standard deviation."""
     log_std_max: float = 2.0
@@ -111,6 +115,8 @@ class SACConfig:
             raise PolicyConfigError(f"gamma must be in (0, 1], got {self.gamma}; the paper uses 0.99")
         if not 0.0 < self.tau <= 1.0:
             raise PolicyConfigError(f"tau must be in (0, 1], got {self.tau}; the paper uses 0.005 (1 = hard copy)")
+        if not 0.0 <= self.actor_ema_tau <= 1.0:
+            raise PolicyConfigError(f"actor_ema_tau must be in [0, 1], got {self.actor_ema_tau} (0: none)")
         if not self.hidden_sizes or any(not isinstance(h, int) or h <= 0 for h in self.hidden_sizes):
             raise PolicyConfigError(
                 f"hidden_sizes must be a non-empty tuple of positive ints, got {self.hidden_sizes}; paper: (1024, 1024)"

@@ -45,7 +45,7 @@ def policy_episodes(checkpoint: Path, episodes: int, seed: int) -> list[dict]:
             actions, info, done, t = [], {}, False, 0
             while not done:
                 flat = torch.as_tensor(spec.flatten({key: v[None] for key, v in obs.items()}))
-                action = agent.act(flat, deterministic=True)[0].numpy()
+                action = agent.act(flat, deterministic=True, actor=agent.policy_actor)[0].numpy()
                 actions.append(action)
                 obs, _, term, trunc, info = env.step(action)
                 done, t = term or trunc, t + 1

@@ -74,7 +74,8 @@ def evaluate_policy(agent: SACAgent, envs: gym.vector.VectorEnv, episodes: int, 
     trajectories: dict[int, dict[str, np.ndarray]] = {}
     while (slot_episode >= 0).any():
         with torch.no_grad():
-            action = agent.act(torch.from_numpy(flat), deterministic=True).cpu().numpy()
+            action = agent.act(torch.from_numpy(flat), deterministic=True, actor=agent.policy_actor)
+            action = action.cpu().numpy()
         if record:
             states = STATE_SPEC.flatten(raw)
             for i in np.flatnonzero(slot_episode >= 0):

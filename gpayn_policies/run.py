@@ -117,8 +117,9 @@ class Run:
         if not last.exists():
             return False
         loaded, _ = from_pretrained(last.resolve(), device=self.device)
-        for name in ("actor", "critic", "critic_target"):
-            getattr(self.agent, name).load_state_dict(getattr(loaded, name).state_dict())
+        for name in ("actor", "critic", "critic_target", "actor_ema"):
+            if getattr(self.agent, name) is not None:
+                getattr(self.agent, name).load_state_dict(getattr(loaded, name).state_dict())
         with torch.no_grad():
             self.agent.log_alpha.copy_(loaded.log_alpha)
         state = load_training_state(self.agent, last.resolve())

@@ -51,6 +51,35 @@ def test_target_critic_moves_by_tau_towards_the_online_critic(tiny_cfg: SACConfi
         torch.testing.assert_close(new, 0.75 * old + 0.25 * online)
 
 
+def test_averaged_actor_follows_the_online_actor_and_is_what_evaluation_and_checkpoints_use(
+        tiny_cfg: SACConfig, tmp_path) -> None:
+    from gpayn_policies.checkpoint import from_pretrained, save_pretrained
+
+    plain = _agent(tiny_cfg)
+    assert plain.actor_ema is None and plain.policy_actor is plain.actor and "actor_ema" not in plain.state_dict()
+    agent = _agent(tiny_cfg, actor_ema_tau=0.25)
+    before = _snapshot(agent.actor_ema)
+    agent.update(make_batch(16))
+    for old, new, online in zip(before, agent.actor_ema.parameters(), agent.actor.parameters(), strict=True):
+        torch.testing.assert_close(new, 0.75 * old + 0.25 * online)
+    assert agent.policy_actor is agent.actor_ema
+    obs = make_batch(8, seed=3).obs
+    online = agent.act(obs, deterministic=True)
+    averaged = agent.act(obs, deterministic=True, actor=agent.policy_actor)
+    assert not torch.equal(online, averaged)
+    loaded, _ = from_pretrained(save_pretrained(agent, tmp_path / "ckpt", obs_mode="state",
+                                                obs_names=["s"] * OBS_DIM))
+    torch.testing.assert_close(loaded.act(obs, deterministic=True, actor=loaded.policy_actor), averaged)
+    resumed = _agent(tiny_cfg, actor_ema_tau=0.25)
+    resumed.load_state_dict(copy.deepcopy(agent.state_dict()))
+    agent.update(make_batch(16, seed=1))
+    resumed.update(make_batch(16, seed=1))
+    for a, b in zip(agent.actor_ema.parameters(), resumed.actor_ema.parameters(), strict=True):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
+    with pytest.raises(PolicyConfigError, match="actor_ema_tau"):
+        make_config("gpayn", actor_ema_tau=1.5)
+
+
 def test_polyak_with_tau_one_copies_the_weights(tiny_cfg: SACConfig) -> None:
     agent = _agent(tiny_cfg)
     with torch.no_grad():
