@@ -297,8 +297,8 @@ def push(local_dir: str | os.PathLike[str], repo_id: str, *, repo_type: RepoType
                            f"existing: {', '.join(names)}; push under a new name or omit the revision to get "
                            f"{_next_auto_name(names)}")
         shas = _hash(git_dir, [p for _, p in files], write=True)
-        listing = b"".join(f"{'100755' if os.access(p, os.X_OK) else '100644'} {sha}\t{rel}".encode() + b"\0"
-                           for (rel, p), sha in zip(files, shas, strict=True))
+        listing = b"".join(f"{'100755' if p.stat().st_mode & 0o100 else '100644'} {sha}\t".encode() + os.fsencode(rel)
+                           + b"\0" for (rel, p), sha in zip(files, shas, strict=True))
         with tempfile.TemporaryDirectory(dir=git_dir.parent, prefix=".push-") as tmp:
             _git(git_dir, "update-index", "--add", "-z", "--index-info", stdin=listing, index=Path(tmp) / "index")
             tree = _git(git_dir, "write-tree", index=Path(tmp) / "index").decode().strip()
