@@ -128,14 +128,13 @@ def _check_workers(procs: list, errors: dict[int, str], shard_roots: list[Path],
     from gpayn_data.metadata import episodes
 
     for i, (p, root, n) in enumerate(zip(procs, shard_roots, wanted, strict=True)):
-        done = len(episodes(root=root)) if (root / "meta/info.json").is_file() else 0
         if i in errors:
             how = f"failed: {errors[i]}"
         elif p.exitcode and p.exitcode < 0:
-            how = f"was killed by signal {-p.exitcode}"
+            how = f"was killed by signal {-p.exitcode}"  # its shard may be unfinalized: not read here
         elif p.exitcode:
             how = f"failed with exit code {p.exitcode}"
-        elif done != n:
+        elif (done := len(episodes(root=root)) if (root / "meta/info.json").is_file() else 0) != n:
             how = f"stopped after {done} of its {n} episodes (it was sent SIGINT/SIGTERM)"
         else:
             continue
