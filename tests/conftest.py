@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+if os.environ.get("PYTEST_XDIST_WORKER"):  # one torch thread per test worker: the workers already fill the cores
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 # Slow checks run in a reduced form by default (CI); GPAYN_FULL=1 runs them at full size.

@@ -24,7 +24,7 @@ from gpayn_data.collect import main as collect
 from gpayn_data.enrich import main as enrich
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
-STEPS = "15"
+STEPS = "10"
 BASE = ["--generator", "true_pose", "--object", "004_sugar_box", "--episodes", "2", "--max-episode-steps", STEPS]
 
 

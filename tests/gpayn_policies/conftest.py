@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 import torch
 
@@ -36,3 +38,18 @@ def one_torch_thread():
 @pytest.fixture
 def tiny_cfg() -> SACConfig:
     return SACConfig(hidden_sizes=(32, 32), batch_size=16, buffer_size=1000, target_entropy=None)
+
+
+TINY = ["--obs", "state", "--hidden", "32,32", "--batch-size", "32", "--budget", "cpu", "--eval-episodes", "1",
+        "--max-episode-steps", "150", "--generator", "true_pose"]
+"""Train-CLI options of a tiny grasping run (true object pose, 2 x 32 nets, short episodes)."""
+
+
+@pytest.fixture(scope="module")
+def demos(tmp_path_factory) -> Path:
+    """Two scripted demos of the sugar box (true pose), once per test module."""
+    from gpayn_data.collect import main as collect
+
+    root = tmp_path_factory.mktemp("demos") / "sugar"
+    assert collect(["--repo", "local/sugar", "--root", str(root), "--generator", "true_pose", "--episodes", "2"]) == 0
+    return root

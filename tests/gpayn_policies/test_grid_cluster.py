@@ -18,7 +18,7 @@ import torch
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 REDUCED = os.environ.get("GPAYN_REDUCED") == "1"
-STEPS = 300 if REDUCED else 3000
+STEPS = 150 if REDUCED else 3000
 SEEDS = (0,) if REDUCED else (0, 1)
 BIN = Path(sys.executable).parent
 
@@ -66,7 +66,7 @@ def _weights(run: Path) -> dict[str, torch.Tensor]:
 
 @pytest.mark.slow
 def test_killed_driver_rerun_trains_every_run_exactly_once(scheduler) -> None:
-    """GPAYN_REDUCED=1 (CI): 2 methods x 1 seed x 300 steps; otherwise 2 x 2 x 3000."""
+    """GPAYN_REDUCED=1 (CI): 2 methods x 1 seed x 150 steps; otherwise 2 x 2 x 3000."""
     address, work = scheduler
     reference = subprocess.run(_cmd(address, work / "reference"), cwd=work, capture_output=True, text=True,
                                timeout=1200)

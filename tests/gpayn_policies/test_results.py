@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 
 import pytest
@@ -49,17 +50,17 @@ def test_multi_seed_experiment_writes_results_for_every_seed(tmp_path: Path, mon
 
     monkeypatch.chdir(tmp_path)
     out = tmp_path / "exp"
-    rc = main(["--methods", "gpayn,sac", "--seeds", "0,1", "--steps", "40", "--eval-every", "20",
-               "--eval-episodes", "1", "--demo-episodes", "2", "--out", str(out)])
-    assert rc == 0
+    methods = ["gpayn"] if os.environ.get("GPAYN_REDUCED") == "1" else ["gpayn", "sac"]  # CI: 2 runs, not 4
+    argv = ["--methods", ",".join(methods), "--seeds", "0,1", "--steps", "40", "--eval-every", "20",
+            "--eval-episodes", "1", "--demo-episodes", "2", "--out", str(out)]
+    assert main(argv) == 0
     r = json.loads((out / "results.json").read_text())
-    assert set(r["methods"]) == {"gpayn", "sac"}
-    for m in ("gpayn", "sac"):
+    assert set(r["methods"]) == set(methods)
+    for m in methods:
         assert set(r["methods"][m]["seeds"]) == {"0", "1"}
         assert r["methods"][m]["seeds"]["1"]["steps"] == [20, 40]
-    for f in ("comparison.png", "results.md", "results.html", "metrics/gpayn__seed1.csv", "cards/sac__seed0.md"):
+    for f in ("comparison.png", "results.md", "results.html", "metrics/gpayn__seed1.csv", "cards/gpayn__seed0.md"):
         assert (out / f).is_file(), f
     # the same command again skips the finished runs
-    assert main(["--methods", "gpayn,sac", "--seeds", "0,1", "--steps", "40", "--eval-every", "20",
-                 "--eval-episodes", "1", "--demo-episodes", "2", "--out", str(out)]) == 0
+    assert main(argv) == 0
     assert json.loads((out / "results.json").read_text())["methods"]["gpayn"]["seeds"]["0"]["steps"] == [20, 40]

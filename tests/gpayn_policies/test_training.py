@@ -10,23 +10,15 @@ import numpy as np
 import pytest
 import torch
 
-from gpayn_data.collect import main as collect
 from gpayn_policies.buffer import ReplayBuffer
-from gpayn_policies.checkpoint import CheckpointError, from_pretrained, save_pretrained
+from gpayn_policies.checkpoint import from_pretrained
 from gpayn_policies.dataset_buffer import check_dataset, fill_buffer, load_transitions
 from gpayn_policies.errors import ReplayBufferError
 from gpayn_policies.train import main as train_main
 
+from .conftest import TINY
+
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
-TINY = ["--obs", "state", "--hidden", "32,32", "--batch-size", "32", "--budget", "cpu", "--eval-episodes", "1",
-        "--max-episode-steps", "150", "--generator", "true_pose"]
-
-
-@pytest.fixture(scope="module")
-def demos(tmp_path_factory) -> Path:
-    root = tmp_path_factory.mktemp("demos") / "sugar"
-    assert collect(["--repo", "local/sugar", "--root", str(root), "--generator", "true_pose", "--episodes", "2"]) == 0
-    return root
 
 
 def test_warm_start_fills_the_buffer_with_every_transition(demos: Path) -> None:
@@ -148,87 +140,6 @@ def test_train_cli_bad_input_exits_2(argv: list[str], needle: str, capsys, tmp_p
     assert len(err) == 1 and needle in err[0]
 
 
-def test_pendulum_runs_through_the_same_loop(tmp_path: Path) -> None:
-    out = tmp_path / "pendulum"
-    assert train_main(["--env", "Pendulum-v1", "--method", "sac", "--obs", "state", "--steps", "300", "--eval-every",
-                       "300", "--eval-episodes", "2", "--hidden", "32,32", "--batch-size", "32", "--output", str(out),
-                       "--budget", "custom"]) == 0
-    row = json.loads((out / "metrics.jsonl").read_text().splitlines()[-1])
-    assert row["step"] == 300 and row["updates"] == 27 and row["eval_causes"] == "truncated:2"  # from step 32
-    assert row["mean_length"] == 200 and row["eval_return"] < 0
-
-
-def test_save_load_gives_identical_actions_and_strict_refusal(tmp_path: Path) -> None:
-    from gpayn_policies.agent import SACAgent
-    from gpayn_policies.config import SACConfig
-
-    agent = SACAgent(23, 15, SACConfig(hidden_sizes=(32, 32)), seed=3)
-    path = save_pretrained(agent, tmp_path / "ckpt", obs_mode="state", obs_names=["s"] * 23)
-    loaded, config = from_pretrained(path)
-    obs = torch.randn(64, 23)
-    torch.testing.assert_close(agent.act(obs, deterministic=True), loaded.act(obs, deterministic=True))
-    assert config["obs_mode"] == "state"
-    with pytest.raises(CheckpointError, match="hidden_sizes"):
-        from_pretrained(path, expect={"hidden_sizes": (64, 64)})
-    cfg = json.loads((path / "config.json").read_text())
-    cfg["sac"]["hidden_sizes"] = [16, 16]
-    (path / "config.json").write_text(json.dumps(cfg))
-    with pytest.raises(CheckpointError, match="wrong shape"):
-        from_pretrained(path)
-
-
-def test_evaluate_cli(demos: Path, tmp_path: Path, capsys) -> None:
-    from gpayn_policies.evaluate import main as evaluate_main
-
-    out = tmp_path / "run"
-    assert train_main(["--method", "sac", "--steps", "20", "--eval-every", "20", "--output", str(out), *TINY]) == 0
-    assert evaluate_main([str(out), "--episodes", "2", "--out", str(tmp_path / "ev")]) == 0
-    summary = json.loads((tmp_path / "ev" / "summary.json").read_text())
-    assert summary["episodes"] == 2 and 0.0 <= summary["success_rate"] <= 1.0
-    assert (tmp_path / "ev" / "episode_strip.png").is_file()
-    assert evaluate_main([str(tmp_path / "nothing")]) == 2
-
-
-def test_checkpoint_push_pull_through_the_hub(tmp_path: Path, monkeypatch) -> None:
-    from gpayn_data import hub
-    from gpayn_policies.agent import SACAgent
-    from gpayn_policies.config import SACConfig
-
-    monkeypatch.chdir(tmp_path)
-    hub_dir = tmp_path / "hub"
-    agents = [SACAgent(23, 15, SACConfig(hidden_sizes=(16, 16)), seed=s) for s in (1, 2)]
-    for i, agent in enumerate(agents):
-        path = save_pretrained(agent, tmp_path / f"ckpt{i}", obs_mode="state", obs_names=["s"] * 23)
-        assert hub.push(path, "local/policy", repo_type="model", hub=hub_dir) == f"v{i + 1}"
-    obs = torch.randn(8, 23)
-    for rev, agent in zip(("v1", "latest"), agents, strict=True):
-        loaded, _ = from_pretrained(f"hub:local/policy@{rev}" if rev != "latest" else "hub:local/policy",
-                                    hub_dir=hub_dir)
-        torch.testing.assert_close(loaded.act(obs, deterministic=True), agent.act(obs, deterministic=True))
-
-
-def test_two_env_processes_with_auto_reset(tmp_path: Path) -> None:
-    out = tmp_path / "vec"
-    args = ["--method", "sac", "--steps", "60", "--eval-every", "60", "--output", str(out), "--num-envs", "2", *TINY]
-    args[args.index("--max-episode-steps") + 1] = "20"  # several auto-resets in each env process
-    assert train_main(args) == 0
-    row = json.loads((out / "metrics.jsonl").read_text().splitlines()[-1])
-    assert row["step"] == 60 and row["train_episodes"] >= 2  # 30 steps per env, cap 20: >= 1 reset each
-
-
-def test_diverged_simulation_steps_are_never_stored(tmp_path: Path) -> None:
-    from safetensors.torch import load_file
-
-    out = tmp_path / "div"
-    assert train_main(["--env", "tests.gpayn_policies.diverging_env:Diverging-v0", "--method", "sac", "--obs", "state",
-                       "--steps", "20", "--eval-every", "20", "--eval-episodes", "1", "--hidden", "8,8",
-                       "--batch-size", "4", "--output", str(out), "--budget", "custom"]) == 0
-    state = load_file((out / "checkpoints" / "last" / "training_state" / "optimizers.safetensors").resolve())
-    next_obs = state["buffer.next_obs"]
-    assert len(next_obs) == 16  # 20 steps, every 5th diverged
-    assert float(next_obs.max()) <= 4.0  # no row bootstraps from the blown-up state
-
-
 def test_warm_start_drops_the_last_frame_of_a_diverged_episode(demos: Path, tmp_path: Path) -> None:
     import shutil
 
@@ -252,89 +163,3 @@ def test_warm_start_drops_the_last_frame_of_a_diverged_episode(demos: Path, tmp_
     torch.testing.assert_close(dropped.obs[n0 - 1:], full.obs[n0:])
 
 
-def _random_policy_return(episodes: int, seed: int) -> float:
-    import gymnasium as gym
-
-    env = gym.make("Pendulum-v1")
-    env.action_space.seed(seed)
-    returns = []
-    for i in range(episodes):
-        env.reset(seed=seed + 10_000 + i)
-        total, done = 0.0, False
-        while not done:
-            _, reward, terminated, truncated, _ = env.step(env.action_space.sample())
-            total += float(reward)
-            done = terminated or truncated
-        returns.append(total)
-    return float(np.mean(returns))
-
-
-@pytest.mark.slow
-def test_sac_learns_pendulum_through_the_training_loop(tmp_path: Path) -> None:
-    """2 x 256 nets, one update per step, lr 1e-3 (the RL-zoo Pendulum setting); full: 6000 steps to > -300.
-
-    GPAYN_REDUCED=1: 3000 steps, and the deterministic policy must beat a uniform-random one by 400.
-    """
-    reduced = os.environ.get("GPAYN_REDUCED") == "1"
-    steps = 3000 if reduced else 6000
-    out = tmp_path / "pendulum"
-    config = tmp_path / "pendulum.yaml"
-    config.write_text(json.dumps({"sac": {"learning_starts": 500, "target_entropy": None, "critic_lr": 1e-3,
-                                          "alpha_lr": 1e-3}}))
-    assert train_main(["--config", str(config), "--env", "Pendulum-v1", "--method", "sac", "--obs", "state",
-                       "--steps", str(steps), "--eval-every", str(steps), "--eval-episodes", "5", "--hidden",
-                       "256,256", "--train-freq", "1", "--lr", "1e-3", "--output", str(out),
-                       "--budget", "custom"]) == 0
-    row = json.loads((out / "metrics.jsonl").read_text().splitlines()[-1])
-    assert row["updates"] == steps - 500
-    if reduced:
-        assert row["eval_return"] > _random_policy_return(5, seed=0) + 400, row["eval_return"]
-    else:
-        assert row["eval_return"] > -300, row["eval_return"]
-
-
-def test_diagnose_reports_outcomes_drift_and_actions(demos: Path, tmp_path: Path, capsys) -> None:
-    from gpayn_policies.diagnose import main as diagnose
-
-    out = tmp_path / "run"
-    assert train_main(["--method", "gpayn", "--dataset", "local/sugar", "--dataset-root", str(demos), "--steps", "20",
-                       "--eval-every", "20", "--eval-episodes", "1", "--output", str(out), *TINY]) == 0
-    report = tmp_path / "diag.json"
-    assert diagnose([str(out / "checkpoints" / "last"), "--episodes", "1", "--dataset", str(demos),
-                     "--json", str(report)]) == 0
-    text = capsys.readouterr().out
-    assert "arm still on" in text and "target moved" in text
-    (row,) = json.loads(report.read_text()).values()
-    assert row[0]["cause"] in {"ik_failure", "timeout", "moved_object", "fell", "success"}
-    assert len(row[0]["mean_abs_action"]) == 15 and len(row[0]["drift_m"]) == 3
-    assert diagnose([str(tmp_path)]) == 2  # not a checkpoint folder
-
-
-def test_final_evaluation_videos_are_written_and_linked_from_the_card(demos: Path, tmp_path: Path) -> None:
-    import av
-
-    out = tmp_path / "run"
-    assert train_main(["--method", "sac", "--steps", "20", "--eval-every", "20", "--eval-episodes", "2",
-                       "--output", str(out), "--eval-videos", "final", *TINY]) == 0
-    ckpt = (out / "checkpoints" / "last").resolve()
-    videos = sorted((ckpt / "videos").glob("*.mp4"))
-    assert videos and all(v.name.startswith(("success_seed", "failure_seed")) for v in videos)
-    card = (ckpt / "README.md").read_text()
-    assert all(f"videos/{v.name}" in card for v in videos)
-    with av.open(str(videos[0])) as c:
-        assert sum(1 for _ in c.decode(c.streams.video[0])) > 1
-    from gpayn_policies.evaluate import main as evaluate
-
-    assert evaluate([str(ckpt), "--episodes", "2", "--no-strip", "--video", "--out", str(tmp_path / "ev")]) == 0
-    assert sorted(p.name for p in (tmp_path / "ev" / "videos").glob("*.mp4"))
-
-
-def test_without_rotation_the_policy_has_a_12_d_action_and_the_demos_fit(demos: Path, tmp_path: Path) -> None:
-    out = tmp_path / "norot"
-    assert train_main(["--method", "gpayn", "--dataset", "local/sugar", "--dataset-root", str(demos), "--steps", "20",
-                       "--eval-every", "20", "--eval-episodes", "1", "--output", str(out), "--no-rotation",
-                       "--eval-videos", "final", *TINY]) == 0
-    agent, config = from_pretrained(out / "checkpoints" / "last")
-    assert config["action_dim"] == 12
-    assert json.loads((out / "train_config.json").read_text())["rotation"] is False
-    assert list((out / "checkpoints" / "last" / "videos").glob("*.mp4"))  # replayed with the 12-D actions

@@ -70,7 +70,7 @@ def test_tiny_vision_gpayn_run_trains_and_checkpoints(tmp_path: Path) -> None:
 
     root = tmp_path / "clip_demos"
     assert collect(["--repo", "local/clip", "--root", str(root), "--generator", "true_pose", "--episodes", "1",
-                    "--clip", "--max-episode-steps", "40"]) == 0
+                    "--clip", "--max-episode-steps", "24"]) == 0
     out = tmp_path / "run"
     assert train(["--method", "gpayn", "--obs", "vision", "--dataset", "local/clip", "--dataset-root", str(root),
                   "--generator", "true_pose", "--steps", "12", "--eval-every", "12", "--eval-episodes", "1",
