@@ -239,23 +239,23 @@ class ReplayBuffer:
 
     def _columns(self, obs, action, reward, next_obs, terminated, truncated, is_demo) -> dict[str, Tensor | np.ndarray]:
         """The inputs as arrays of the stored dtypes: NumPy when rows are written through views, else tensors."""
-        def tensor(x: ArrayLike, dtype: torch.dtype) -> Tensor | np.ndarray:
+        def column(x: ArrayLike, dtype: torch.dtype) -> Tensor | np.ndarray:
             if self._views is not None:
                 return np.asarray(x.cpu() if isinstance(x, Tensor) else x, dtype=_NUMPY_DTYPES[dtype])
             return torch.as_tensor(x, dtype=dtype, device=self.device)
 
         cols = {
-            "obs": tensor(obs, self.obs.dtype),
-            "action": tensor(action, torch.float32),
-            "reward": tensor(reward, torch.float32),
-            "next_obs": tensor(next_obs, self.obs.dtype),
-            "terminated": tensor(terminated, torch.bool),
-            "truncated": tensor(truncated, torch.bool),
+            "obs": column(obs, self.obs.dtype),
+            "action": column(action, torch.float32),
+            "reward": column(reward, torch.float32),
+            "next_obs": column(next_obs, self.obs.dtype),
+            "terminated": column(terminated, torch.bool),
+            "truncated": column(truncated, torch.bool),
         }
         if cols["obs"].ndim != 2:
             raise ReplayBufferError(f"add_batch needs obs of shape (N, {self.obs_dim}), got {tuple(cols['obs'].shape)}")
         n = cols["obs"].shape[0]
-        demo = tensor(is_demo, torch.bool)
+        demo = column(is_demo, torch.bool)
         cols["is_demo"] = demo.reshape(1).repeat(n) if demo.ndim == 0 else demo
         expected = {
             "obs": (n, self.obs_dim),
