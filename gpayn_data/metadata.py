@@ -1,19 +1,29 @@
 """Per-episode table and collection provenance of a gpayn dataset, kept next to LeRobot's own metadata.
 
-- ``meta/gpayn_episodes.parquet``: one row per episode (object, generator, success, cause, length, seed, return,
-  grasp pose, pre-grasp position, object initial pose). It is a readable cache: the same values are stored as
-  ``episode.*`` frame features, and ``episodes()`` rebuilds the table from them if the cache is missing or stale
-  (e.g. after a LeRobot tool re-indexed the dataset).
+- Per-episode values (object, generator, success, cause, length, seed, return, grasp pose, pre-grasp position,
+  object initial pose, grasp planning time) are stored once, as ``gpayn/<name>`` columns of LeRobot's per-episode
+  table ``meta/episodes/chunk-*/file-*.parquet``, where LeRobot v3.0 keeps per-episode data (next to ``length``,
+  ``tasks`` and the episode's stats). LeRobot 0.4.4's ``save_episode`` has no argument for them, so the writer adds
+  them to the metadata dict it hands to ``LeRobotDatasetMetadata.save_episode`` (``episode_metadata``, which is
+  written as columns verbatim; ``with_episode_columns``). They load back in ``LeRobotDatasetMetadata.episodes`` and
+  survive ``aggregate_datasets`` (our ``--workers`` merge); LeRobot's ``delete_episodes``/``split_dataset`` rebuild
+  the table from a fixed key set and drop them, which ``episodes()`` reports.
 - ``meta/gpayn_collection.json``: the collection config, every collection run (code version, time, episodes
-  before/after, status), mirrored into ``info.json`` under ``"gpayn"``.
+  before/after, status), mirrored into ``info.json`` under ``"gpayn"``. Per-run, not per-episode.
+
+Format versions: 1 = object estimate inside ``observation.state`` and 11 ``episode.*`` frame columns plus
+``meta/gpayn_episodes.parquet``; 2 = this layout. Version-1 datasets are refused with the command that migrates them
+(``python -m gpayn_data.migrate``).
 """
 
 from __future__ import annotations
 
+import contextlib
 import datetime as dt
 import json
 import os
 import subprocess
+from collections.abc import Iterator
 from pathlib import Path
 
 import pandas as pd
@@ -21,9 +31,12 @@ import pyarrow.parquet as pq
 
 from envs.errors import GpaynError
 
-EPISODES_FILE = "meta/gpayn_episodes.parquet"
+LEGACY_EPISODES_FILE = "meta/gpayn_episodes.parquet"
+"""Format 1's per-episode table (read only by ``gpayn_data.migrate``)."""
 COLLECTION_FILE = "meta/gpayn_collection.json"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+EPISODE_PREFIX = "gpayn/"
+"""Prefix of our columns in ``meta/episodes`` (LeRobot's own use ``data/``, ``videos/``, ``stats/``, ``meta/``)."""
 COLUMNS = ["episode_index", "object", "grasp_generator", "success", "cause", "length", "seed", "return",
            "grasp_pose", "pregrasp_position", "object_init_pose", "grasp_time_s"]
 
@@ -92,12 +105,42 @@ def _now() -> str:
     return dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
 
 
-def write_episode_table(root: Path, rows: list[dict]) -> None:
-    df = pd.DataFrame(rows, columns=COLUMNS)
-    path = Path(root) / EPISODES_FILE
-    tmp = path.with_suffix(".parquet.tmp")
-    df.to_parquet(tmp, index=False)
-    tmp.replace(path)
+def episode_columns(row: dict) -> dict:
+    """One episode row -> its ``meta/episodes`` columns, with fixed Python types (one parquet schema per file)."""
+    return {
+        f"{EPISODE_PREFIX}object": str(row["object"]),
+        f"{EPISODE_PREFIX}grasp_generator": str(row["grasp_generator"]),
+        f"{EPISODE_PREFIX}success": bool(row["success"]),
+        f"{EPISODE_PREFIX}cause": str(row["cause"]),
+        f"{EPISODE_PREFIX}length": int(row["length"]),
+        f"{EPISODE_PREFIX}seed": int(row["seed"]),
+        f"{EPISODE_PREFIX}return": float(row["return"]),
+        f"{EPISODE_PREFIX}grasp_pose": [float(x) for x in row["grasp_pose"]],
+        f"{EPISODE_PREFIX}pregrasp_position": [float(x) for x in row["pregrasp_position"]],
+        f"{EPISODE_PREFIX}object_init_pose": [float(x) for x in row["object_init_pose"]],
+        f"{EPISODE_PREFIX}grasp_time_s": float(row["grasp_time_s"]),
+    }
+
+
+@contextlib.contextmanager
+def with_episode_columns(ds, row: dict) -> Iterator[None]:  # noqa: ANN001 - a LeRobotDataset
+    """Within the block, ``ds.save_episode()`` also writes ``row`` as ``gpayn/*`` columns of ``meta/episodes``.
+
+    LeRobot hands ``LeRobotDatasetMetadata.save_episode`` an ``episode_metadata`` dict that becomes columns of the
+    episode's row; the public method is wrapped on this one metadata object for the duration of the block."""
+    meta = ds.meta
+    original = meta.save_episode
+    extra = episode_columns(row)
+
+    def save_episode(episode_index: int, episode_length: int, episode_tasks: list[str], episode_stats: dict,
+                     episode_metadata: dict) -> None:
+        original(episode_index, episode_length, episode_tasks, episode_stats, {**episode_metadata, **extra})
+
+    meta.save_episode = save_episode
+    try:
+        yield
+    finally:
+        del meta.save_episode  # back to the class's method
 
 
 def _total_episodes(root: Path) -> int:
@@ -107,36 +150,53 @@ def _total_episodes(root: Path) -> int:
     return int(json.loads(info.read_text())["total_episodes"])
 
 
-def _rebuild_from_frames(root: Path) -> pd.DataFrame:
-    cols = ["episode_index", "episode.object", "episode.grasp_generator", "episode.success", "episode.cause",
-            "episode.length", "episode.seed", "episode.return", "episode.grasp_pose", "episode.pregrasp_position",
-            "episode.object_init_pose"]
-    files = sorted((Path(root) / "data").glob("chunk-*/file-*.parquet"))
-    if not files:
-        return pd.DataFrame(columns=COLUMNS)
-    parts = [pq.read_table(f, columns=cols).to_pandas() for f in files]
-    df = pd.concat(parts).drop_duplicates("episode_index").sort_values("episode_index").reset_index(drop=True)
-    out = pd.DataFrame({"episode_index": df["episode_index"]})
-    for c in cols[1:]:
-        v = df[c]
-        name = c.removeprefix("episode.")
-        scalar = name in ("success", "length", "seed", "return")
-        out[name] = [x[0] if scalar and hasattr(x, "__len__") and not isinstance(x, str) else x for x in v]
-    out["grasp_time_s"] = float("nan")
-    return out[COLUMNS]
+def format_version(root: Path) -> int | None:
+    """The gpayn format of the dataset at ``root`` (None: not a gpayn dataset)."""
+    collection = read_collection(root)
+    if collection is None:
+        return None
+    return int(collection.get("format_version", 1))
+
+
+def migrate_hint(root: Path) -> str:
+    return (f"python -m gpayn_data.migrate REPO --root {root} --out-root NEW_DIR "
+            "(writes a migrated copy; the original is left as it is)")
+
+
+def require_current_format(root: Path) -> None:
+    """Refuse (one line, with the command that fixes it) a gpayn dataset written in an older format."""
+    version = format_version(root)
+    if version is not None and version != FORMAT_VERSION:
+        raise DatasetError(f"{root} is a gpayn format-{version} dataset; this gpayn reads format {FORMAT_VERSION}: "
+                           f"migrate it with {migrate_hint(root)}")
 
 
 def episodes(repo_id: str | None = None, root: str | Path | None = None) -> pd.DataFrame:
-    """The per-episode table of a dataset (one row per episode), from the cache or rebuilt from the frames."""
+    """The per-episode table of a dataset (one row per episode), from the ``gpayn/*`` columns of ``meta/episodes``."""
     if root is None:
         if repo_id is None:
             raise DatasetError("give a repo id or a dataset root")
         root = default_root(repo_id)
     root = Path(root)
     total = _total_episodes(root)
-    path = root / EPISODES_FILE
-    if path.is_file():
-        df = pd.read_parquet(path)
-        if len(df) == total and list(df["episode_index"]) == list(range(total)):
-            return df
-    return _rebuild_from_frames(root)
+    require_current_format(root)
+    files = sorted((root / "meta/episodes").glob("chunk-*/file-*.parquet"))
+    if not files:
+        return pd.DataFrame(columns=COLUMNS)
+    wanted = [f"{EPISODE_PREFIX}{c}" for c in COLUMNS[1:]]
+    parts = []
+    for f in files:
+        names = pq.read_schema(f).names
+        missing = [c for c in wanted if c not in names]
+        if missing:
+            raise DatasetError(f"{f} lacks the per-episode columns {missing} (a LeRobot tool such as delete_episodes "
+                               "or split_dataset rebuilt meta/episodes without them)")
+        parts.append(pq.read_table(f, columns=["episode_index", *wanted]).to_pandas())
+    df = pd.concat(parts).sort_values("episode_index").reset_index(drop=True)
+    df.columns = [c.removeprefix(EPISODE_PREFIX) for c in df.columns]
+    if len(df) != total or list(df["episode_index"]) != list(range(total)):
+        raise DatasetError(f"{root}: meta/episodes holds episodes {list(df['episode_index'])[:5]}... but info.json "
+                           f"counts {total}")
+    for c in ("grasp_pose", "pregrasp_position", "object_init_pose"):
+        df[c] = [list(map(float, v)) for v in df[c]]
+    return df[COLUMNS]

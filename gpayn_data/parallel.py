@@ -146,8 +146,6 @@ def _merge(cfg, create, rows, collection, shard_roots, shards, start_run, write_
            episodes):
     from lerobot.datasets.aggregate import aggregate_datasets
 
-    from gpayn_data.metadata import write_episode_table
-
     root: Path = cfg.root
     sources = ([] if create else [root]) + shard_roots
     tmp = root.parent / f".{root.name}.merging"
@@ -159,7 +157,6 @@ def _merge(cfg, create, rows, collection, shard_roots, shards, start_run, write_
     for r in shard_roots:
         for row in episodes(root=r).to_dict("records"):
             merged.append({**row, "episode_index": len(merged)})
-    write_episode_table(tmp, merged)
     write_collection(tmp, start_run(collection, cfg.dataset_config(), len(rows)))
     old = root.parent / f".{root.name}.old"
     if root.exists():

@@ -13,7 +13,7 @@ from gpayn_data import features as F
 
 @dataclass
 class EpisodeRecord:
-    """Frames ready for ``LeRobotDataset.add_frame`` and the episode's metadata row."""
+    """Frames ready for ``LeRobotDataset.add_frame`` and the episode's metadata row (stored in ``meta/episodes``)."""
 
     frames: list[dict]
     row: dict
@@ -52,24 +52,14 @@ def record_episode(env: ICubGraspEnv, demo: ScriptedDemonstrator, seed: int) -> 
         "object_init_pose": reset_info["object_init_pose"].tolist(),
         "grasp_time_s": float(reset_info["grasp_time_s"]),
     }
-    constants = {
-        "episode.object": env.object.name,
-        "episode.grasp_generator": reset_info["grasp_generator"],
-        "episode.cause": str(info["cause"]),
-        "episode.success": np.array([success]),
-        "episode.seed": np.array([seed], dtype=np.int64),
-        "episode.length": np.array([len(steps)], dtype=np.int64),
-        "episode.return": np.array([ret], dtype=np.float32),
-        "episode.grasp_pose": grasp_pose,
-        "episode.pregrasp_position": reset_info["pregrasp_position"].astype(np.float32),
-        "episode.object_init_pose": reset_info["object_init_pose"].astype(np.float32),
-    }
     task = F.task_text(env.object.name)
     frames = []
     for o, a, r, term, trunc, inf, o2 in steps:
         frame = {
             F.STATE: F.state_vector(o),
+            F.ENV_STATE: F.environment_state_vector(o),
             F.NEXT_STATE: F.state_vector(o2),
+            F.NEXT_ENV_STATE: F.environment_state_vector(o2),
             F.ACTION: np.asarray(a, dtype=np.float32),
             F.REWARD: np.array([r], dtype=np.float32),
             F.DONE: np.array([bool(term)]),
@@ -77,7 +67,6 @@ def record_episode(env: ICubGraspEnv, demo: ScriptedDemonstrator, seed: int) -> 
             F.SUCCESS: np.array([bool(inf["is_success"])]),
             F.OBJECT_Z: np.array([inf["object_z"]], dtype=np.float32),
             "task": task,
-            **constants,
         }
         if images:
             frame[F.IMAGE] = o["image"]

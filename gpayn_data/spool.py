@@ -94,9 +94,11 @@ def open_for_append(root: Path) -> list[dict] | None:
     """The episode rows of the dataset at ``root`` after dropping its unfinalized tail, or None when nothing durable
     is there (no dataset yet, or killed before its first finalization: the folder is removed) and it must be
     created. The spool, outside the folder, keeps the finished episodes either way."""
-    from gpayn_data.metadata import episodes
+    from gpayn_data.metadata import episodes, require_current_format
 
     root = Path(root)
+    if (root / "meta/info.json").is_file():
+        require_current_format(root)  # before any repair touches it
     if not (root / "meta/info.json").is_file():
         if root.exists():
             shutil.rmtree(root)

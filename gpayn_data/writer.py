@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 
 from envs import constants as C
 from gpayn_data import faults
-from gpayn_data.metadata import DatasetError, write_episode_table
+from gpayn_data.metadata import DatasetError, with_episode_columns
 from gpayn_data.spool import EpisodeSpool
 
 if TYPE_CHECKING:
@@ -99,7 +99,7 @@ def open_dataset(repo_id: str, root: Path):
 
 
 class EpisodeWriter:
-    """Appends ``EpisodeRecord``s to one dataset; ``rows`` mirrors the per-episode table.
+    """Appends ``EpisodeRecord``s to one dataset; ``rows`` mirrors its per-episode table (``meta/episodes``).
 
     Episodes left in the spool by a hard kill are re-added first (``recovered`` counts them)."""
 
@@ -160,7 +160,7 @@ class EpisodeWriter:
             self.ds = open_dataset(self.repo_id, self.root)
         for frame in record.frames:
             self.ds.add_frame(frame)
-        with _fast_embed_images():
+        with _fast_embed_images(), with_episode_columns(self.ds, record.row):
             self.ds.save_episode()
         self.rows.append({"episode_index": len(self.rows), **record.row})  # at once: ``close`` after an error
         self._pending += 1  # finalizes what LeRobot holds, and the table must match it
@@ -181,7 +181,6 @@ class EpisodeWriter:
                 self.ds.meta._close_writer = close_with_fault  # noqa: SLF001
             self.ds.finalize()
             self.ds = None
-        write_episode_table(self.root, self.rows)
         self.spool.release(len(self.rows))
         self._pending = 0
 

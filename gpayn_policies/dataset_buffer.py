@@ -22,7 +22,7 @@ from envs.observation import ObsMode, observation_spec
 from envs.perception.flare import flare_from_episode_embeddings
 from envs.reward import UNLEARNABLE_CAUSES
 from gpayn_data import features as F
-from gpayn_data.metadata import default_root
+from gpayn_data.metadata import DatasetError, default_root, episodes, require_current_format
 from gpayn_policies.buffer import Batch, ReplayBuffer
 from gpayn_policies.errors import ReplayBufferError
 
@@ -34,6 +34,10 @@ def check_dataset(root: Path, mode: ObsMode) -> dict:
     info_path = Path(root) / "meta/info.json"
     if not info_path.is_file():
         raise ReplayBufferError(f"no LeRobot dataset at {root} (meta/info.json missing)")
+    try:
+        require_current_format(root)
+    except DatasetError as e:
+        raise ReplayBufferError(str(e)) from None
     info = json.loads(info_path.read_text())
     feats = info["features"]
     problems = []
@@ -41,11 +45,12 @@ def check_dataset(root: Path, mode: ObsMode) -> dict:
         problems.append(f"LeRobot format {info.get('codebase_version')} (need v3.x)")
     if info.get("fps") != round(1 / (C.TIMESTEP * C.N_SUBSTEPS)):
         problems.append(f"fps {info.get('fps')} (the env runs at 40 Hz)")
-    for key in (F.STATE, F.NEXT_STATE, F.ACTION, F.REWARD, F.DONE, F.TRUNCATED):
+    for key in (F.STATE, F.ENV_STATE, F.NEXT_STATE, F.NEXT_ENV_STATE, F.ACTION, F.REWARD, F.DONE, F.TRUNCATED):
         if key not in feats:
             problems.append(f"missing feature {key!r}")
-    if F.STATE in feats and feats[F.STATE].get("names") != list(F.STATE_NAMES):
-        problems.append(f"{F.STATE} layout {feats[F.STATE].get('names')} differs from the env's {F.STATE_NAMES}")
+    for key, names in ((F.STATE, F.STATE_NAMES), (F.ENV_STATE, F.ENV_STATE_NAMES)):
+        if key in feats and feats[key].get("names") != list(names):
+            problems.append(f"{key} layout {feats[key].get('names')} differs from the env's {names}")
     if F.ACTION in feats and list(feats[F.ACTION]["shape"]) != [C.ACTION_DIM]:
         problems.append(f"action shape {feats[F.ACTION]['shape']} (env: [{C.ACTION_DIM}])")
     if F.ACTION in feats and feats[F.ACTION].get("names") != list(F.ACTION_NAMES):
@@ -84,16 +89,16 @@ def load_transitions(root: str | Path | None = None, *, repo_id: str | None = No
     check_dataset(root, mode)
     spec = observation_spec(mode)
     files = sorted((root / "data").glob("chunk-*/file-*.parquet"))
-    cols = [F.STATE, F.NEXT_STATE, F.ACTION, F.REWARD, F.DONE, F.TRUNCATED, "episode_index", "index"]
-    have = set(pq.read_schema(files[0]).names) if files else set()
-    if "episode.cause" in have:
-        cols.append("episode.cause")
+    cols = [F.STATE, F.ENV_STATE, F.NEXT_STATE, F.NEXT_ENV_STATE, F.ACTION, F.REWARD, F.DONE, F.TRUNCATED,
+            "episode_index", "index"]
     if mode == "vision":
         cols.append(F.CLIP)
     table = pq.read_table(files, columns=cols)
     order = np.argsort(_column(table, "index", np.int64), kind="stable")
-    state = _column(table, F.STATE, np.float32)[order]
-    next_state = _column(table, F.NEXT_STATE, np.float32)[order]
+    # The stored robot state and object estimate, back in the policy's 23-d layout (as the env's observation).
+    state = F.policy_state(_column(table, F.STATE, np.float32), _column(table, F.ENV_STATE, np.float32))[order]
+    next_state = F.policy_state(_column(table, F.NEXT_STATE, np.float32),
+                                _column(table, F.NEXT_ENV_STATE, np.float32))[order]
     action = _column(table, F.ACTION, np.float32)[order]
     reward = _column(table, F.REWARD, np.float32).reshape(-1)[order]
     done = _column(table, F.DONE, bool).reshape(-1)[order]
@@ -110,8 +115,9 @@ def load_transitions(root: str | Path | None = None, *, repo_id: str | None = No
     else:
         obs, next_obs = state, next_state
     keep = np.ones(len(obs), dtype=bool)
-    if "episode.cause" in cols:
-        cause = np.asarray(table.column("episode.cause").to_pylist(), dtype=object)[order]
+    cause_of = _episode_causes(root)
+    if cause_of is not None:
+        cause = np.asarray([cause_of.get(int(e), "") for e in episode], dtype=object)
         keep &= ~(last & np.isin(cause, UNLEARNABLE_CAUSES))
     if not keep.all():
         log.info("dropped %d end frames of diverged simulations or unreachable grasps", int((~keep).sum()))
@@ -126,8 +132,18 @@ def load_transitions(root: str | Path | None = None, *, repo_id: str | None = No
                  torch.ones(int(keep.sum()), dtype=torch.bool, device=dev))
 
 
+def _episode_causes(root: Path) -> dict[int, str] | None:
+    """Episode index -> its end cause, from ``meta/episodes``; None (and a warning) when a LeRobot tool dropped it."""
+    try:
+        table = episodes(root=root)
+    except DatasetError as e:
+        log.warning("no episode causes (%s): no end frame is dropped", e)
+        return None
+    return {int(k): str(c) for k, c in zip(table["episode_index"], table["cause"], strict=True)}
+
+
 def _state_dict(state: np.ndarray) -> dict[str, np.ndarray]:
-    """``observation.state`` columns split back into the spec's fields."""
+    """The policy state (stored state + environment state) split back into the spec's fields."""
     return {k: state[:, sl] for k, sl in F.STATE_SLICES.items()}
 
 
