@@ -27,8 +27,16 @@ import pyarrow.parquet as pq
 
 from envs.errors import GpaynError, cli_main
 from gpayn_data import features as F
-from gpayn_data.metadata import (COLUMNS, FORMAT_VERSION, LEGACY_EPISODES_FILE, default_root, episode_columns,
-                                 format_version, read_collection, write_collection)
+from gpayn_data.metadata import (
+    COLUMNS,
+    FORMAT_VERSION,
+    LEGACY_EPISODES_FILE,
+    default_root,
+    episode_columns,
+    format_version,
+    read_collection,
+    write_collection,
+)
 
 LEGACY_EPISODE_KEYS = ("episode.object", "episode.grasp_generator", "episode.cause", "episode.success",
                        "episode.seed", "episode.length", "episode.return", "episode.grasp_pose",
@@ -201,7 +209,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out-root", type=Path, required=True, help="directory of the migrated copy (must not exist)")
     a = ap.parse_args(argv)
     out = migrate(a.root or default_root(a.repo), a.out_root)
-    print(f"migrated {a.repo} to gpayn format {FORMAT_VERSION}: {out}")
+    print(f"migrated {a.repo} to gpayn format {FORMAT_VERSION}: {out}")  # noqa: T201 - the CLI's result
     return 0
 
 

@@ -65,12 +65,14 @@ def test_stock_lerobot_loads_and_frames_equal_the_env(three: Path) -> None:
         action = demo.act(obs)
         item = ds[start + t]
         np.testing.assert_allclose(item[F.STATE].numpy(), F.state_vector(obs), atol=1e-6)
+        np.testing.assert_allclose(item[F.ENV_STATE].numpy(), obs["object_center"], atol=1e-6)
         np.testing.assert_allclose(item[F.ACTION].numpy(), action, atol=1e-7)
         obs, reward, term, trunc, step_info = env.step(action)
         assert item[F.REWARD].item() == pytest.approx(reward, abs=1e-5)
         assert bool(item[F.DONE]) == term and bool(item[F.TRUNCATED]) == trunc
         np.testing.assert_allclose(item[F.NEXT_STATE].numpy(), F.state_vector(obs), atol=1e-6)
-        assert item["episode.object"] == "004_sugar_box" and item["task"] == "grasp the 004_sugar_box"
+        np.testing.assert_allclose(item[F.NEXT_ENV_STATE].numpy(), obs["object_center"], atol=1e-6)
+        assert item["task"] == "grasp the 004_sugar_box"
         t, done = t + 1, term or trunc
     row = table.iloc[1]
     assert row["length"] == t and bool(row["success"]) == step_info["is_success"] and row["seed"] == 1
@@ -113,13 +115,11 @@ def test_bad_input_exits_2_with_one_line(argv: list[str], needle: str, tmp_path:
 def _wait_for_episodes(root: Path, n: int, proc: subprocess.Popen, timeout: float = 240) -> None:
     deadline = time.time() + timeout
     while time.time() < deadline:
-        table = root / "meta/gpayn_episodes.parquet"
-        if table.is_file():
-            try:
-                if len(pq.read_table(table)) >= n:
-                    return
-            except Exception:  # noqa: BLE001 - file being replaced
-                pass
+        try:  # finalized episodes: rows of the footer-complete meta/episodes files
+            if sum(pq.ParquetFile(f).metadata.num_rows for f in (root / "meta/episodes").glob("*/*.parquet")) >= n:
+                return
+        except Exception:  # noqa: BLE001 - a file still being written
+            pass
         assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
         time.sleep(0.2)
     raise TimeoutError
@@ -146,7 +146,7 @@ def test_killed_collection_resumes_and_matches_an_uninterrupted_one(sig: int, th
     ds = LeRobotDataset("local/test", root=root, video_backend="pyav")
     assert ds.num_episodes == 3
     a, b = _frames(root), _frames(three)
-    for col in (F.STATE, F.ACTION, F.REWARD, "episode_index", "index", "episode.seed"):
+    for col in (F.STATE, F.ACTION, F.REWARD, "episode_index", "index"):
         np.testing.assert_array_equal(np.stack(a[col].to_numpy()), np.stack(b[col].to_numpy()))
     assert list(episodes(root=root)["seed"]) == [0, 1, 2]
 

@@ -71,7 +71,7 @@ def test_resume_after_a_hard_kill_equals_an_uninterrupted_run(kill_at: str, work
     assert ds.num_episodes == 5 and len(ds.hf_dataset) == ds.num_frames
     a, b = _frames(root), _frames(reference)
     assert len(a) == len(b)
-    for col in (F.STATE, F.ACTION, F.REWARD, "episode_index", "frame_index", "index", "episode.seed"):
+    for col in (F.STATE, F.ACTION, F.REWARD, "episode_index", "frame_index", "index", F.ENV_STATE):
         np.testing.assert_array_equal(np.stack(a[col].to_numpy()), np.stack(b[col].to_numpy()), err_msg=col)
     assert list(episodes(root=root)["seed"]) == list(range(5))
     assert not any(p.name.startswith(".") for p in root.parent.iterdir())  # spool and shards cleaned up

@@ -75,7 +75,8 @@ def test_inspect_prints_the_dataset_counts(state_ds: Path, capsys: pytest.Captur
     assert f"success: {ok}/{n}" in out
     row = next(line for line in out.splitlines() if "004_sugar_box" in line)
     assert re.search(rf"true_pose\s*│\s*{n}\s*│\s*{ok}\s*│", row), row
-    for text in ("observation.state", "float32", "(23,)", "next.observation.state", "v3.0", "collection runs"):
+    for text in ("observation.state", "float32", "(20,)", "observation.environment_state", "(3,)",
+                 "next.observation.state", "next.observation.environment_state", "v3.0", "collection runs"):
         assert text in out
 
 
@@ -84,12 +85,13 @@ def test_inspect_info_versions_and_hub_revision(state_ds: Path, tmp_path: Path) 
     shutil.copytree(state_ds, root)
     d = inspect.info(STATE_REPO, root)
     assert d["versions"]["codebase_version"] == "v3.0"
-    assert d["versions"]["format_version"] == 1
+    assert d["versions"]["format_version"] == 2
     assert d["versions"]["collection_runs"] == 1
     assert d["versions"]["code_version"].startswith("0.")
     assert d["versions"]["hub_revision"] is None
     feats = {f["name"]: (f["dtype"], f["shape"]) for f in d["features"]}
-    assert feats["observation.state"] == ("float32", [23]) and feats["episode.object"] == ("string", [1])
+    assert feats["observation.state"] == ("float32", [20]) and feats["observation.environment_state"] == (
+        "float32", [3]) and not any(k.startswith("episode.") for k in feats)
     assert d["size_mb"] > 0 and json.dumps(d)  # JSON-serialisable
     # A pull records its revision and inspect shows it.
     from gpayn_data import hub

@@ -237,14 +237,14 @@ def test_warm_start_drops_the_last_frame_of_a_diverged_episode(demos: Path, tmp_
 
     bad = tmp_path / "diverged"
     shutil.copytree(demos, bad)
-    files = sorted((bad / "data").glob("*/*.parquet"))
-    for f in files:
+    for f in sorted((bad / "meta/episodes").glob("*/*.parquet")):  # the cause is stored once per episode
         table = pq.read_table(f)
         cause = ["sim_unstable" if e == 0 else c for e, c in zip(table.column("episode_index").to_pylist(),
-                                                                  table.column("episode.cause").to_pylist(),
+                                                                  table.column("gpayn/cause").to_pylist(),
                                                                   strict=True)]
-        table = table.set_column(table.schema.get_field_index("episode.cause"), "episode.cause", pa.array(cause))
+        table = table.set_column(table.schema.get_field_index("gpayn/cause"), "gpayn/cause", pa.array(cause))
         pq.write_table(table, f)
+    files = sorted((bad / "data").glob("*/*.parquet"))
     full, dropped = load_transitions(demos), load_transitions(bad)
     assert len(dropped) == len(full) - 1
     n0 = int(pq.read_table(files, columns=["episode_index"]).column("episode_index").to_numpy().tolist().count(0))
