@@ -45,11 +45,13 @@ def main() -> None:
 
     t = time.perf_counter()
     ds = LeRobotDataset(args.repo, root=args.root, video_backend="pyav")
-    theirs_buf = LeRobotReplayBuffer.from_lerobot_dataset(ds, device="cpu", state_keys=[F.STATE], use_drq=False)
+    theirs_buf = LeRobotReplayBuffer.from_lerobot_dataset(ds, device="cpu", state_keys=[F.STATE, F.ENV_STATE],
+                                                            use_drq=False)
     theirs = time.perf_counter() - t
 
     n = len(demos)
-    same = (torch.allclose(theirs_buf.states[F.STATE][:n], buf.obs[:n])
+    theirs_obs = torch.cat([theirs_buf.states[F.STATE][:n], theirs_buf.states[F.ENV_STATE][:n]], dim=1)
+    same = (torch.allclose(theirs_obs, buf.obs[:n])
             and torch.allclose(theirs_buf.actions[:n], buf.action[:n])
             and torch.allclose(theirs_buf.rewards[:n], buf.reward[:n]))
     print(f"dataset: {args.root} ({n} transitions)")

@@ -1,11 +1,12 @@
 """``python -m gpayn_data.render REPO --episode K|--all``: MP4s of recorded episodes, made by exact replay.
 
 A dataset stores each episode's seed and actions, and the simulation is deterministic, so an episode can be
-re-simulated after the fact and rendered from any camera: reset with ``episode.seed``, apply the stored actions and
-check, step by step, that the state equals the stored ``observation.state`` (a divergence stops with a message
-naming the step and the code versions involved). The ``close`` view is a free camera that follows the hand and the
-object; ``head`` is the robot's head camera; ``both`` puts them side by side. Every frame carries the step, the
-reward, the fingertip contacts and the object's height; the last one the episode's outcome.
+re-simulated after the fact and rendered from any camera: reset with the episode's seed (``gpayn/seed`` in
+``meta/episodes``), apply the stored actions and check, step by step, that the state equals the stored
+``observation.state`` (a divergence stops with a message naming the step and the code versions involved). The
+``close`` view is a free camera that follows the hand and the object; ``head`` is the robot's head camera; ``both``
+puts them side by side. Every frame carries the step, the reward, the fingertip contacts and the object's height;
+the last one the episode's outcome.
 """
 
 from __future__ import annotations
