@@ -48,7 +48,8 @@ STATE_FIELDS = (
     ObsField("touch", tuple(f"touch.{f}" for f in C.FINGERS), 0.0, 1.0),
     ObsField("object_center", tuple(f"object_center.{n}" for n in ("x", "y", "z"))),
 )
-"""Robot proprioception, fingertip contacts and the grasp generator's object estimate, in dataset order."""
+"""Robot proprioception, fingertip contacts and the grasp generator's object estimate, in policy order (datasets store
+the robot fields as ``observation.state`` and ``object_center`` as ``observation.environment_state``)."""
 FLARE_FIELD = ObsField("flare", tuple(f"flare.{i}" for i in range(FLARE_DIM)))
 """CLIP ViT-B/32 embeddings of the head camera at t, t-1, t-2 combined Flare-style (vision mode only)."""
 
@@ -107,4 +108,5 @@ def observation_spec(mode: ObsMode = "state") -> ObservationSpec:
 
 
 STATE_SPEC = observation_spec("state")
-"""The 23-d ``observation.state`` layout shared by the env, the datasets and the policies."""
+"""The 23-d state observation of the env and the policies; a dataset stores it split in two (``gpayn_data.features``:
+``observation.state`` + ``observation.environment_state``)."""
