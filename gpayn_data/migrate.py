@@ -46,6 +46,17 @@ SPLITS = {F.STATE: (F.STATE, F.ENV_STATE), F.NEXT_STATE: (F.NEXT_STATE, F.NEXT_E
 """Format-1 23-d column -> its (robot, environment) format-2 columns."""
 
 
+def upgrade_frame(frame: dict) -> dict:
+    """A frame as format 1 recorded it (e.g. in a spool left by an interrupted collection) -> format 2's frame."""
+    if F.ENV_STATE in frame or F.STATE not in frame:
+        return frame
+    out = {k: v for k, v in frame.items() if k not in LEGACY_EPISODE_KEYS and k not in SPLITS}
+    n = len(F.STATE_NAMES)
+    for key, (robot, env) in SPLITS.items():
+        out[robot], out[env] = frame[key][:n], frame[key][n:]
+    return out
+
+
 def _split(values: list, n: int) -> tuple[list, list]:
     """A list-like value of 23 numbers -> (first ``n``, rest), as lists (per-episode stats, aggregated stats)."""
     arr = np.asarray(values)

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 from envs import constants as C
 from gpayn_data import faults
 from gpayn_data.metadata import DatasetError, with_episode_columns
+from gpayn_data.migrate import upgrade_frame
 from gpayn_data.spool import EpisodeSpool
 
 if TYPE_CHECKING:
@@ -158,8 +159,8 @@ class EpisodeWriter:
     def _write(self, record: EpisodeRecord) -> None:
         if self.ds is None:
             self.ds = open_dataset(self.repo_id, self.root)
-        for frame in record.frames:
-            self.ds.add_frame(frame)
+        for frame in record.frames:  # (a spool left by gpayn format 1 holds its frames in that layout)
+            self.ds.add_frame(upgrade_frame(frame))
         with _fast_embed_images(), with_episode_columns(self.ds, record.row):
             self.ds.save_episode()
         self.rows.append({"episode_index": len(self.rows), **record.row})  # at once: ``close`` after an error
