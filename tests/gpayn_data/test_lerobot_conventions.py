@@ -140,3 +140,28 @@ def test_format1_dataset_is_refused_then_migrated_without_loss(small: Path, tmp_
     proc = subprocess.run([sys.executable, "-m", "gpayn_data.migrate", "local/old", "--root", str(new),
                            "--out-root", str(tmp_path / "again")], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and "already gpayn format 2" in proc.stderr
+
+
+def test_a_format1_spool_is_re_added_in_the_new_layout(tmp_path: Path) -> None:
+    """Episodes spooled by the previous gpayn (killed before its first finalization) are not lost on upgrade."""
+    from envs.demonstrator import ScriptedDemonstrator
+    from gpayn_data.recorder import EpisodeRecord, make_env, record_episode
+    from gpayn_data.spool import EpisodeSpool
+    from gpayn_data.writer import EpisodeWriter
+
+    env = make_env("004_sugar_box", "true_pose", images=False, clip=False, max_episode_steps=5)
+    record = record_episode(env, ScriptedDemonstrator(), seed=3)
+    env.close()
+    legacy = [{**{k: v for k, v in f.items() if k not in (F.ENV_STATE, F.NEXT_ENV_STATE)},
+               F.STATE: np.concatenate([f[F.STATE], f[F.ENV_STATE]]),
+               F.NEXT_STATE: np.concatenate([f[F.NEXT_STATE], f[F.NEXT_ENV_STATE]]),
+               **{k: str(record.row[k.removeprefix("episode.")]) for k in LEGACY_EPISODE_KEYS[:3]}}
+              for f in record.frames]
+    root = tmp_path / "ds"
+    EpisodeSpool(root).put(0, EpisodeRecord(legacy, record.row))
+    writer = EpisodeWriter("local/ds", root, F.dataset_features(images=False, clip=False), create=True)
+    assert writer.recovered == 1
+    writer.close()
+    frames = pq.read_table(sorted((root / "data").glob("*/*.parquet"))).to_pandas()
+    np.testing.assert_array_equal(np.stack(frames[F.STATE]), np.stack([f[F.STATE] for f in record.frames]))
+    assert list(episodes(root=root)["seed"]) == [3]
