@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from envs.errors import GpaynError
+from envs.observation import STATE_SPEC
 
 VIEWS = ("close", "head", "both")
 WIDTH, HEIGHT = 480, 360
@@ -38,6 +39,7 @@ class StoredEpisode:
     object: str
     generator: str
     states: np.ndarray
+    """(T, 23) policy states: stored ``observation.state`` + ``observation.environment_state`` (or an eval track's)."""
     actions: np.ndarray
     rewards: np.ndarray
     cause: str
@@ -84,13 +86,14 @@ def load_episode(root: Path, index: int, table=None) -> StoredEpisode:  # noqa: 
     if not 0 <= index < len(table):
         raise GpaynError(f"{root} has episodes 0..{len(table) - 1}, not {index}")
     row = table.iloc[index]
-    data = read_episode_frames(root, index, [F.STATE, F.ACTION, F.REWARD])
+    data = read_episode_frames(root, index, [F.STATE, F.ENV_STATE, F.ACTION, F.REWARD])
     collection = read_collection(root) or {}
     config = collection.get("config", {})
     runs = collection.get("runs", [])
     return StoredEpisode(
         index=index, seed=int(row["seed"]), object=str(row["object"]), generator=str(row["grasp_generator"]),
-        states=np.stack(data[F.STATE].to_numpy(zero_copy_only=False)),
+        states=F.policy_state(np.stack(data[F.STATE].to_numpy(zero_copy_only=False)),
+                              np.stack(data[F.ENV_STATE].to_numpy(zero_copy_only=False))),
         actions=np.stack(data[F.ACTION].to_numpy(zero_copy_only=False)),
         rewards=data[F.REWARD].to_numpy(zero_copy_only=False).ravel(),
         cause=str(row["cause"]), success=bool(row["success"]),
@@ -115,7 +118,6 @@ def replay(ep: StoredEpisode, on_frame: Hook | None = None, env=None) -> dict:  
 
     ``env`` (from ``replay_env``) is reused and left open, so a caller replaying many episodes builds each scene
     once; without it a fresh env is made and closed."""
-    from gpayn_data import features as F
     from gpayn_data.metadata import code_version
 
     own = env is None
@@ -123,7 +125,7 @@ def replay(ep: StoredEpisode, on_frame: Hook | None = None, env=None) -> dict:  
     try:
         obs, info = env.reset(seed=ep.seed)
         for t, action in enumerate(ep.actions):
-            state = F.state_vector(obs)
+            state = STATE_SPEC.flatten(obs)  # robot + object estimate: the 23-d state ``states`` holds
             if not np.array_equal(state, ep.states[t]):
                 import mujoco
 
