@@ -42,7 +42,8 @@ def test_warm_start_fills_the_buffer_with_every_transition(demos: Path) -> None:
     buf = ReplayBuffer(n + 10, 23, 15)
     fill_buffer(buf, batch)
     assert len(buf) == n and buf.num_demos() == n
-    np.testing.assert_allclose(buf.obs[:n].numpy(), np.stack(table[F.STATE].to_numpy()))
+    np.testing.assert_allclose(buf.obs[:n].numpy(), F.policy_state(np.stack(table[F.STATE].to_numpy()),
+                                                                   np.stack(table[F.ENV_STATE].to_numpy())))
     np.testing.assert_allclose(buf.action[:n].numpy(), np.stack(table[F.ACTION].to_numpy()))
     # next observation of a non-final frame = the following frame's observation
     np.testing.assert_allclose(buf.next_obs[0].numpy(), buf.obs[1].numpy())
