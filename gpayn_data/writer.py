@@ -19,7 +19,8 @@ from typing import TYPE_CHECKING
 
 from envs import constants as C
 from gpayn_data import faults
-from gpayn_data.metadata import DatasetError, write_episode_table
+from gpayn_data.metadata import DatasetError, with_episode_columns
+from gpayn_data.migrate import upgrade_frame
 from gpayn_data.spool import EpisodeSpool
 
 if TYPE_CHECKING:
@@ -99,7 +100,7 @@ def open_dataset(repo_id: str, root: Path):
 
 
 class EpisodeWriter:
-    """Appends ``EpisodeRecord``s to one dataset; ``rows`` mirrors the per-episode table.
+    """Appends ``EpisodeRecord``s to one dataset; ``rows`` mirrors its per-episode table (``meta/episodes``).
 
     Episodes left in the spool by a hard kill are re-added first (``recovered`` counts them)."""
 
@@ -158,9 +159,9 @@ class EpisodeWriter:
     def _write(self, record: EpisodeRecord) -> None:
         if self.ds is None:
             self.ds = open_dataset(self.repo_id, self.root)
-        for frame in record.frames:
-            self.ds.add_frame(frame)
-        with _fast_embed_images():
+        for frame in record.frames:  # (a spool left by gpayn format 1 holds its frames in that layout)
+            self.ds.add_frame(upgrade_frame(frame))
+        with _fast_embed_images(), with_episode_columns(self.ds, record.row):
             self.ds.save_episode()
         self.rows.append({"episode_index": len(self.rows), **record.row})  # at once: ``close`` after an error
         self._pending += 1  # finalizes what LeRobot holds, and the table must match it
@@ -181,7 +182,6 @@ class EpisodeWriter:
                 self.ds.meta._close_writer = close_with_fault  # noqa: SLF001
             self.ds.finalize()
             self.ds = None
-        write_episode_table(self.root, self.rows)
         self.spool.release(len(self.rows))
         self._pending = 0
 
