@@ -63,6 +63,13 @@ def _adam(params: list[Tensor], lr: float, device: torch.device, weight_decay: f
     return torch.optim.Adam(params, lr=lr, weight_decay=weight_decay, fused=fused)
 
 
+@torch.no_grad()
+def _polyak(average: torch.nn.Module, online: torch.nn.Module, tau: float) -> None:
+    """average <- (1 - tau) * average + tau * online, parameter by parameter (the target critic, the averaged actor)."""
+    for a, o in zip(average.parameters(), online.parameters(), strict=True):
+        a.lerp_(o, tau)
+
+
 class SACAgent:
     """Actor, twin critic (+ target), log(alpha) and their Adam optimizers; ``cfg`` is a method's config."""
 
@@ -143,9 +150,7 @@ class SACAgent:
         if self.num_updates % self.cfg.target_update_interval == 0:
             self.polyak_update(self.cfg.tau)
         if self.actor_ema is not None:
-            with torch.no_grad():
-                for ema, online in zip(self.actor_ema.parameters(), self.actor.parameters(), strict=True):
-                    ema.lerp_(online, self.cfg.actor_ema_tau)
+            _polyak(self.actor_ema, self.actor, self.cfg.actor_ema_tau)
         if self.cfg.check_finite:
             self._check_finite(metrics)
         return UpdateMetrics(metrics)
@@ -193,11 +198,9 @@ class SACAgent:
         loss.backward()
         optimizer.step()
 
-    @torch.no_grad()
     def polyak_update(self, tau: float) -> None:
         """target <- (1 - tau) * target + tau * online for every critic parameter (tau = 1 copies)."""
-        for target, online in zip(self.critic_target.parameters(), self.critic.parameters(), strict=True):
-            target.lerp_(online, tau)
+        _polyak(self.critic_target, self.critic, tau)
 
     def _check_finite(self, metrics: dict[str, Tensor]) -> None:
         losses = {k: v for k, v in metrics.items() if k.endswith("loss")}
