@@ -35,16 +35,12 @@ class CheckpointError(GpaynError):
 
 
 def _model_tensors(agent: SACAgent) -> dict[str, torch.Tensor]:
-    out = {f"actor.{k}": v for k, v in agent.actor.state_dict().items()}
-    out.update({f"critic.{k}": v for k, v in agent.critic.state_dict().items()})
-    out.update({f"critic_target.{k}": v for k, v in agent.critic_target.state_dict().items()})
-    if agent.actor_ema is not None:
-        out.update({f"actor_ema.{k}": v for k, v in agent.actor_ema.state_dict().items()})
+    out = {f"{prefix}{k}": v for prefix, module in stored_modules(agent) for k, v in module.state_dict().items()}
     out["log_alpha"] = agent.log_alpha.detach().reshape(1)
     return {k: v.detach().contiguous().cpu() for k, v in out.items()}
 
 
-def _modules(agent: SACAgent) -> list[tuple[str, torch.nn.Module]]:
+def stored_modules(agent: SACAgent) -> list[tuple[str, torch.nn.Module]]:
     """The networks a checkpoint stores, by tensor-name prefix."""
     modules = [("actor.", agent.actor), ("critic.", agent.critic), ("critic_target.", agent.critic_target)]
     return modules + ([("actor_ema.", agent.actor_ema)] if agent.actor_ema is not None else [])
@@ -173,7 +169,7 @@ def from_pretrained(path: str | Path, *, device: str | torch.device = "cpu", exp
     if missing or unexpected or bad_shape:
         raise CheckpointError(f"checkpoint {path} does not match the architecture: missing {missing[:5]}, "
                               f"unexpected {unexpected[:5]}, wrong shape {bad_shape[:5]}")
-    for prefix, module in _modules(agent):
+    for prefix, module in stored_modules(agent):
         module.load_state_dict({k[len(prefix):]: v for k, v in tensors.items() if k.startswith(prefix)}, strict=True)
     with torch.no_grad():
         agent.log_alpha.copy_(tensors["log_alpha"].reshape(()))

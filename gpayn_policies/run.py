@@ -17,7 +17,7 @@ import torch
 from gpayn_policies import card, methods, plots
 from gpayn_policies.agent import SACAgent
 from gpayn_policies.buffer import Batch, ReplayBuffer
-from gpayn_policies.checkpoint import from_pretrained, load_training_state, save_pretrained
+from gpayn_policies.checkpoint import from_pretrained, load_training_state, save_pretrained, stored_modules
 from gpayn_policies.train_config import TrainConfig
 
 log = logging.getLogger(__name__)
@@ -117,9 +117,8 @@ class Run:
         if not last.exists():
             return False
         loaded, _ = from_pretrained(last.resolve(), device=self.device)
-        for name in ("actor", "critic", "critic_target", "actor_ema"):
-            if getattr(self.agent, name) is not None:
-                getattr(self.agent, name).load_state_dict(getattr(loaded, name).state_dict())
+        for (_, module), (_, saved) in zip(stored_modules(self.agent), stored_modules(loaded), strict=True):
+            module.load_state_dict(saved.state_dict())
         with torch.no_grad():
             self.agent.log_alpha.copy_(loaded.log_alpha)
         state = load_training_state(self.agent, last.resolve())
