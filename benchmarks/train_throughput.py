@@ -32,12 +32,13 @@ CPU_BUDGET = ["--obs", "state", "--hidden", "256,256", "--batch-size", "256", "-
 OURS_ONLY = ["--precision", "auto"]  # the CPU budget's setting (configs/experiments); the old CLI has no such flag
 
 
-def ensure_dataset(root: Path, episodes: int) -> None:
+def ensure_dataset(root: Path, episodes: int, code: Path = REPO) -> None:
+    """Collect the benchmark's demos with the code at ``code`` (each commit reads its own dataset format)."""
     if (root / "meta/info.json").is_file():
         return
     cmd = [sys.executable, "-m", "gpayn_data.collect", "--repo", "local/bench_sugar", "--root", str(root),
            "--generator", "superquadric", "--episodes", str(episodes), "--workers", "2"]
-    subprocess.run(cmd, check=True, cwd=REPO)
+    subprocess.run(cmd, check=True, cwd=code, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
 def train_args(root: Path, out: Path, steps: int, eval_every: int, eval_episodes: int) -> list[str]:
@@ -103,7 +104,7 @@ def run_baseline(path: Path, root: Path, out: Path, args: argparse.Namespace) ->
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "gpayn_policies.train",
                     *train_args(root, out, args.steps, args.eval_every, args.eval_episodes)],
-                   cwd=path, env=env, check=True, stdout=subprocess.DEVNULL)
+                   cwd=path, env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     wall = time.perf_counter() - t0
     rows = [json.loads(x) for x in (out / "metrics.jsonl").read_text().splitlines()]
     return rows[-1], wall
@@ -120,10 +121,16 @@ def main() -> None:
     ap.add_argument("--env-processes", action="store_true", help="step the training env in a worker process")
     args = ap.parse_args()
     ensure_dataset(args.dataset_root, args.demo_episodes)
+    base_root = None
+    if args.baseline:  # the same demos (same seeds), written in the baseline's own dataset format
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=args.baseline, capture_output=True,
+                                text=True, check=True).stdout.strip()
+        base_root = args.dataset_root.with_name(f"{args.dataset_root.name}__{commit}")
+        ensure_dataset(base_root, args.demo_episodes, code=args.baseline)
     with tempfile.TemporaryDirectory() as tmp:
         row, actions, wall = run_ours(args.dataset_root, Path(tmp) / "ours", args)
         rep = replay(actions, args)
-        base = run_baseline(args.baseline, args.dataset_root, Path(tmp) / "base", args) if args.baseline else None
+        base = run_baseline(args.baseline, base_root, Path(tmp) / "base", args) if args.baseline else None
 
     t = {k.removeprefix("time_").removesuffix("_s"): v for k, v in row.items() if k.startswith("time_")}
     train_wall = row["wall_s"]
