@@ -1,14 +1,15 @@
 """A local, versioned, offline hub for datasets and checkpoints: ``python -m gpayn_data.hub push|pull|list``.
 
 One bare git repository per dataset or checkpoint, ``<hub>/{datasets,models}/<ns>/<name>/repo.git``, under
-``--hub`` / ``$GPAYN_HUB`` / ``$XDG_CACHE_HOME/gpayn/hub`` (default ``~/.cache/gpayn/hub``). A push snapshots a
-folder (symlinks followed, scratch like ``images/`` left out) as one commit on ``main`` plus a tag, the revision: the
-next ``vN`` or a new name, never moved, so revisions are immutable. The repository is the only index: a listing is one
-``git log``, each commit carrying ``Files``/``Bytes``/``Source`` trailers. Git runs with an isolated config and an
-``info/attributes`` unsetting every filter, so a folder's ``.gitattributes`` or the user's config never change the
-bytes. A pull checks a revision out beside ``dest``, moves it in and writes ``.gpayn_hub_revision`` there, which
-``gpayn_data.inspect`` shows. ``--remote`` (thin, untested offline) goes through ``huggingface_hub`` to
-``$GPAYN_HUB_ENDPOINT`` / ``$HF_ENDPOINT`` instead. Exit codes: 0 ok, 2 bad input or refused (one line), 1 internal.
+``--hub`` / ``$GPAYN_HUB`` / ``$XDG_CACHE_HOME/gpayn/hub`` (default ``~/.cache/gpayn/hub``). A push is ``git add`` +
+``git commit`` + ``git tag`` of a staged copy of the folder (hard links; symlinks followed, so an HF-cache snapshot
+pushes bytes; scratch like ``images/`` left out); the tag is the revision (the next ``vN`` or a new name) and tags
+never move, so revisions are immutable. The repository is the only index: a listing is one ``git log`` whose commits
+carry ``Files``/``Bytes``/``Source`` trailers. Git runs with an isolated config and an ``info/attributes`` unsetting
+every filter, so neither a folder's ``.gitattributes``/``.gitignore`` nor the user's config change the bytes. A pull
+checks a revision out beside ``dest``, moves it in and writes ``.gpayn_hub_revision`` there (``gpayn_data.inspect``
+shows it). ``--remote`` goes through ``huggingface_hub`` to ``$GPAYN_HUB_ENDPOINT`` / ``$HF_ENDPOINT`` instead (untested
+offline). Exit codes: 0 ok, 2 bad input or refused (one line), 1 internal.
 """
 
 from __future__ import annotations
@@ -27,9 +28,8 @@ import subprocess
 import sys
 import tempfile
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Literal, NoReturn
 
 from envs.errors import GpaynError
 
@@ -42,19 +42,17 @@ ENV_HUB = "GPAYN_HUB"
 ENV_ENDPOINTS: tuple[str, ...] = ("GPAYN_HUB_ENDPOINT", "HF_ENDPOINT")
 REVISION_FILE = ".gpayn_hub_revision"
 """Written at the root of every pull (JSON: repo_id, repo_type, revision, commit, hub); never pushed."""
-# Never pushed: LeRobot's pre-encoding frame dump (root ``images/``, which LeRobot's own push skips too), caches,
-# bytecode, nested git metadata and a pull's record. "/x" matches the path from the folder root, any other pattern a
-# file or directory name at any depth (fnmatch, case-sensitive).
 DEFAULT_EXCLUDE: tuple[str, ...] = ("/images", ".cache", "__pycache__", ".git", ".DS_Store", "/" + REVISION_FILE)
+"""Never pushed: LeRobot's pre-encoding frame dump (root ``images/``, which LeRobot's own push skips too), caches,
+bytecode, nested git metadata and a pull's record. "/x" matches from the folder root, any other pattern a name."""
 
 _PART = r"[A-Za-z0-9][A-Za-z0-9._-]{0,95}"
 _REPO_ID_RE = re.compile(rf"^{_PART}/{_PART}$")
 _REVISION_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,99}$")
-_AUTO_RE = re.compile(r"^v([0-9]+)$")
 _RESERVED = frozenset({"latest", "head", "main"})
 _NO_FILTERS = "* -text -filter -ident -export-ignore -export-subst -working-tree-encoding\n"
-_LOG_FORMAT = ("%H%x00%cI%x00%s%x00%an%x00%(trailers:key=Files,valueonly)%x00%(trailers:key=Bytes,valueonly)"
-               "%x00%(trailers:key=Source,valueonly)%x00%D%x1e")
+_LOG = "%H%x00%cI%x00%s%x00%(trailers:key=Files,valueonly)%x00%(trailers:key=Bytes,valueonly)" \
+       "%x00%(trailers:key=Source,valueonly)%x00%D%x1e"
 
 
 class HubError(GpaynError):
@@ -65,7 +63,7 @@ class HubStorageError(HubError):
     """Git failed or the hub is corrupt: an internal error, not bad input (CLI exit 1)."""
 
 
-@dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True)
 class Revision:
     """One immutable snapshot, read back from its commit."""
 
@@ -76,10 +74,9 @@ class Revision:
     files: int
     total_bytes: int
     source: str = ""
-    user: str = ""
 
 
-@dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True)
 class RepoInfo:
     """A hub repository and its revisions in push order (the last one is ``latest``)."""
 
@@ -119,31 +116,29 @@ def validate_revision(revision: str) -> str:
     return revision
 
 
-def _check_type(repo_type: str) -> str:
+def _check(repo_id: str, repo_type: str, revision: str | None = None) -> None:
+    validate_repo_id(repo_id)
     if repo_type not in REPO_TYPES:
         raise HubError(f"unknown repo type {repo_type!r}; valid choices: {', '.join(REPO_TYPES)}")
-    return repo_type
+    if revision not in (None, LATEST):
+        validate_revision(revision)
 
 
 def resolve(spec: str) -> tuple[str, str]:
     """Split ``"ns/name@v2"`` into ``("ns/name", "v2")``; without ``@`` the revision is ``"latest"``."""
     repo_id, sep, revision = spec.partition("@")
-    validate_repo_id(repo_id)
-    if sep and revision != LATEST:
-        validate_revision(revision)
+    _check(repo_id, "dataset", revision if sep else None)
     return repo_id, revision if sep else LATEST
 
 
 def _git_dir(root: Path, repo_id: str, repo_type: str) -> Path:
-    ns, name = validate_repo_id(repo_id).split("/")
-    return root / f"{_check_type(repo_type)}s" / ns / name / "repo.git"
+    return root / f"{repo_type}s" / repo_id / "repo.git"
 
 
-def _git(git_dir: Path, *args: str, stdin: bytes | None = None, work_tree: Path | None = None,
-         index: Path | None = None) -> bytes:
+def _git(git_dir: Path, *args: str, work_tree: Path | None = None, index: Path | None = None,
+         stdin: bytes | None = None) -> str:
     """Run git on one hub repository, isolated from the caller's repository, config and time zone."""
-    exe = shutil.which("git")
-    if exe is None:
+    if shutil.which("git") is None:
         raise HubError("the local hub stores revisions with git, but no 'git' executable is on PATH; install git")
     user = os.environ.get("USER") or "gpayn"
     env = {k: v for k, v in os.environ.items() if not k.startswith("GIT_")}
@@ -153,64 +148,40 @@ def _git(git_dir: Path, *args: str, stdin: bytes | None = None, work_tree: Path 
     if index:
         env["GIT_INDEX_FILE"] = str(index.absolute())  # git resolves a relative one inside the work tree
     tree = [f"--work-tree={work_tree.absolute()}"] if work_tree else []
-    proc = subprocess.run([exe, f"--git-dir={git_dir}", *tree, *args], input=stdin, capture_output=True, env=env)
+    proc = subprocess.run(["git", f"--git-dir={git_dir}", *tree, *args], capture_output=True, env=env, input=stdin)
     if proc.returncode != 0:
         err = proc.stderr.decode(errors="replace").strip().splitlines()
         raise HubStorageError(f"git {args[0]} failed in {git_dir}: {err[-1] if err else proc.returncode}")
-    return proc.stdout
-
-
-def _hash(git_dir: Path, paths: Sequence[Path], *, write: bool) -> list[str]:
-    """Blob ids of the files' exact bytes (no filters), stored when ``write``."""
-    lines = b"".join(os.fsencode(p.absolute()) + b"\n" for p in paths)  # absolute: no C-quoting of a leading '"'
-    args = ["hash-object", *(["-w"] if write else []), "--no-filters", "--stdin-paths"]
-    return _git(git_dir, *args, stdin=lines).decode().split() if paths else []
-
-
-def _tree(git_dir: Path, commit: str) -> dict[str, tuple[str, int]]:
-    """Path -> (blob id, size) of every file of a commit."""
-    entries = {}
-    for record in filter(None, _git(git_dir, "ls-tree", "-r", "-l", "-z", "--full-tree", commit).split(b"\0")):
-        meta, _, path = record.partition(b"\t")
-        _, _, sha, size = meta.decode().split()
-        entries[os.fsdecode(path)] = (sha, int(size) if size.isdigit() else -1)
-    return entries
+    return proc.stdout.decode(errors="surrogateescape")
 
 
 def _revisions(git_dir: Path) -> list[Revision]:
     """Every tagged push in push order: one walk of the linear history of ``main``, whose tags name revisions."""
     if not (git_dir / "HEAD").is_file():
         return []
-    out = _git(git_dir, "log", "--first-parent", "--reverse", "--decorate-refs=refs/tags/", f"--format={_LOG_FORMAT}",
-               "--branches=mai[n]").decode()  # a pattern: no error before the first push
+    out = _git(git_dir, "log", "--first-parent", "--reverse", "--decorate-refs=refs/tags/", f"--format={_LOG}",
+               "--branches=mai[n]")  # a pattern: no error before the first push
     revisions = []
     for record in filter(None, (r.strip() for r in out.split("\x1e"))):
-        commit, date, subject, user, files, size, source, refs = (f.strip() for f in record.split("\0"))
-        if not files:  # pushed before the trailers existed
-            entries = _tree(git_dir, commit)
-            files, size = str(len(entries)), str(sum(s for _, s in entries.values()))
+        commit, date, subject, files, size, source, refs = (f.strip() for f in record.split("\0"))
         for name in (r.removeprefix("tag: ") for r in refs.split(", ") if r.startswith("tag: ")):
             message = "" if subject == _default_message(name) else subject
-            revisions.append(Revision(name, commit, date, message, int(files), int(size), source, user))
+            revisions.append(Revision(name, commit, date, message, int(files), int(size), source))
     return revisions
 
 
-def _repo_info(root: Path, repo_id: str, repo_type: str) -> RepoInfo:
+def _repo(root: Path, repo_id: str, repo_type: str, *, required: bool = True) -> RepoInfo:
     git_dir = _git_dir(root, repo_id, repo_type)
-    return RepoInfo(repo_id, repo_type, git_dir.parent, tuple(_revisions(git_dir)))
-
-
-def _require_repo(root: Path, repo_id: str, repo_type: str) -> RepoInfo:
-    info = _repo_info(root, repo_id, repo_type)
-    if info.revisions:
+    info = RepoInfo(repo_id, repo_type, git_dir.parent, tuple(_revisions(git_dir)))
+    if info.revisions or not required:
         return info
-    others = [t for t in REPO_TYPES if t != repo_type and _repo_info(root, repo_id, t).revisions]
+    others = [t for t in REPO_TYPES if t != repo_type and _revisions(_git_dir(root, repo_id, t))]
     hint = f"; a {others[0]} repo of that name exists (use repo_type/--type {others[0]})" if others else ""
     known = ", ".join(r.repo_id for r in list_repos(root, repo_type)) or "(none)"
     raise HubError(f"no {repo_type} repo {repo_id!r} in hub {root}{hint}; known {repo_type} repos: {known}")
 
 
-def _pick_revision(info: RepoInfo, revision: str) -> Revision:
+def _pick(info: RepoInfo, revision: str) -> Revision:
     found = [r for r in info.revisions if r.name == revision] or ([info.revisions[-1]] if revision == LATEST else [])
     if not found:
         raise HubError(f"unknown revision {revision!r} of {info.repo_type} {info.repo_id!r}; known revisions: "
@@ -222,23 +193,19 @@ def _default_message(name: str) -> str:
     return f"gpayn hub push {name}"
 
 
-def _next_auto_name(existing: Sequence[str]) -> str:
-    return f"v{max((int(m.group(1)) for n in existing if (m := _AUTO_RE.match(n))), default=0) + 1}"
-
-
-def _excluded(name: str, rel: str, exclude: Sequence[str]) -> bool:
-    return any(fnmatch.fnmatchcase(rel, p[1:]) if p.startswith("/") else fnmatch.fnmatchcase(name, p)
-               for p in exclude)
+def _next_name(existing: Sequence[str]) -> str:
+    return f"v{max((int(n[1:]) for n in existing if re.fullmatch(r'v[0-9]+', n)), default=0) + 1}"
 
 
 def _scan(src: Path, exclude: Sequence[str]) -> list[tuple[str, Path]]:
-    """(posix path, file) of everything to snapshot, following symlinks so that an HF-cache snapshot pushes bytes."""
+    """(posix path, file) of everything to snapshot, following symlinks (refusing loops and special files)."""
     files: list[tuple[str, Path]] = []
 
     def walk(directory: Path, prefix: str, ancestors: frozenset[str]) -> None:
         for path in sorted(directory.iterdir()):
             rel = prefix + path.name
-            if _excluded(path.name, rel, exclude):
+            if any(fnmatch.fnmatchcase(rel, p[1:]) if p[0] == "/" else fnmatch.fnmatchcase(path.name, p)
+                   for p in exclude):
                 continue
             if path.is_dir():
                 if os.path.realpath(path) in ancestors:
@@ -254,6 +221,16 @@ def _scan(src: Path, exclude: Sequence[str]) -> list[tuple[str, Path]]:
     return files
 
 
+def _stage(files: list[tuple[str, Path]], stage: Path) -> None:
+    """Hard links of the files' targets under ``stage`` (a copy across file systems): git adds them as bytes."""
+    for rel, path in files:
+        (stage / rel).parent.mkdir(parents=True, exist_ok=True)
+        try:
+            os.link(os.path.realpath(path), stage / rel)
+        except OSError:
+            shutil.copy2(path, stage / rel)
+
+
 @contextlib.contextmanager
 def _locked(repo_dir: Path) -> Iterator[None]:
     """Serialise pushes to one repository (two pushes must not both become ``v3``)."""
@@ -266,13 +243,9 @@ def _locked(repo_dir: Path) -> Iterator[None]:
 def push(local_dir: str | os.PathLike[str], repo_id: str, *, repo_type: RepoType = "dataset",
          hub: str | os.PathLike[str] | None = None, message: str | None = None, revision: str | None = None,
          exclude: Sequence[str] = DEFAULT_EXCLUDE, remote: bool = False) -> str:
-    """Snapshot ``local_dir`` as a new immutable revision of ``repo_id`` and return its name.
-
-    The revision is ``revision`` if given (refused if it exists: revisions never change) or the next free ``vN``.
-    Files matching ``exclude`` are left out; empty directories are not recorded.
-    """
-    validate_repo_id(repo_id)
-    _check_type(repo_type)
+    """Snapshot ``local_dir`` as a new immutable revision of ``repo_id`` and return its name: ``revision`` if given
+    (refused if it exists) or the next free ``vN``. ``exclude`` patterns are left out; empty directories too."""
+    _check(repo_id, repo_type)
     if revision is not None:
         validate_revision(revision)
     src = Path(local_dir).expanduser()
@@ -284,30 +257,25 @@ def push(local_dir: str | os.PathLike[str], repo_id: str, *, repo_type: RepoType
     if not files:
         raise HubError(f"cannot push {src}: no files left after excluding {', '.join(exclude)}")
     git_dir = _git_dir(hub_root(hub), repo_id, repo_type)
-    with _locked(git_dir.parent):
+    with _locked(git_dir.parent), tempfile.TemporaryDirectory(dir=git_dir.parent, prefix=".push-") as tmp:
         if not (git_dir / "HEAD").is_file():
             _git(git_dir, "init", "--bare", "--quiet", "--initial-branch=main")
             (git_dir / "info").mkdir(exist_ok=True)
             (git_dir / "info" / "attributes").write_text(_NO_FILTERS)
             _git(git_dir, "config", "gc.auto", "0")  # datasets are mostly incompressible: no background repacks
         names = [r.name for r in _revisions(git_dir)]
-        name = revision or _next_auto_name(names)
+        name = revision or _next_name(names)
         if name in names:
             raise HubError(f"revision {name!r} of {repo_type} {repo_id!r} already exists and revisions are immutable; "
                            f"existing: {', '.join(names)}; push under a new name or omit the revision to get "
-                           f"{_next_auto_name(names)}")
-        shas = _hash(git_dir, [p for _, p in files], write=True)
-        listing = b"".join(f"{'100755' if p.stat().st_mode & 0o100 else '100644'} {sha}\t".encode() + os.fsencode(rel)
-                           + b"\0" for (rel, p), sha in zip(files, shas, strict=True))
-        with tempfile.TemporaryDirectory(dir=git_dir.parent, prefix=".push-") as tmp:
-            _git(git_dir, "update-index", "--add", "-z", "--index-info", stdin=listing, index=Path(tmp) / "index")
-            tree = _git(git_dir, "write-tree", index=Path(tmp) / "index").decode().strip()
-        head = _git(git_dir, "for-each-ref", "--format=%(objectname)", "refs/heads/main").decode().strip()
+                           f"{_next_name(names)}")
+        stage, index = Path(tmp) / "tree", Path(tmp) / "index"
+        _stage(files, stage)
+        _git(git_dir, "add", "--all", "--force", ".", work_tree=stage, index=index)  # --force: no .gitignore rules
         trailers = f"Files: {len(files)}\nBytes: {sum(p.stat().st_size for _, p in files)}\nSource: {src.resolve()}"
-        commit = _git(git_dir, "commit-tree", tree, *(["-p", head] if head else []), "-m",
-                      message or _default_message(name), "-m", trailers).decode().strip()
-        _git(git_dir, "update-ref", "refs/heads/main", commit)  # killed before the tag: an unlisted commit
-        _git(git_dir, "tag", name, commit)  # refuses an existing tag: the immutability backstop
+        _git(git_dir, "commit", "--quiet", "--no-verify", "--allow-empty", "-m", message or _default_message(name),
+             "-m", trailers, work_tree=stage, index=index)  # killed before the tag: an unlisted commit
+        _git(git_dir, "tag", name, "main")  # refuses an existing tag: the immutability backstop
     logger.info("pushed %s %s@%s: %d files", repo_type, repo_id, name, len(files))
     return name
 
@@ -316,16 +284,12 @@ def pull(repo_id: str, *, revision: str = LATEST, dest: str | os.PathLike[str], 
          hub: str | os.PathLike[str] | None = None, overwrite: bool = False, remote: bool = False) -> Path:
     """Materialise exactly the files of ``repo_id@revision`` into ``dest``, record the revision, return ``dest``.
 
-    A non-empty ``dest`` is refused unless ``overwrite``. With ``overwrite``, the revision's files replace those at the
-    same paths, and files that the previous pull recorded in ``dest`` brought but this revision lacks are removed
-    when unmodified; anything else is kept. A failed pull leaves ``dest`` as it was.
-    """
-    validate_repo_id(repo_id)
-    _check_type(repo_type)
-    if revision != LATEST:
-        validate_revision(revision)
+    A non-empty ``dest`` is refused unless ``overwrite``: then the revision's files replace those at the same paths
+    and files the previous pull brought that this revision lacks are removed if unmodified; anything else is kept.
+    A failed pull leaves ``dest`` as it was."""
+    _check(repo_id, repo_type, revision)
     target, root = Path(dest).expanduser(), hub_root(hub)
-    rev = None if remote else _pick_revision(_require_repo(root, repo_id, repo_type), revision)
+    rev = None if remote else _pick(_repo(root, repo_id, repo_type), revision)
     if target.exists() and not target.is_dir():
         raise HubError(f"cannot pull into {target}: it exists and is not a directory")
     existing = sorted(p.name for p in target.iterdir()) if target.is_dir() else []
@@ -333,7 +297,10 @@ def pull(repo_id: str, *, revision: str = LATEST, dest: str | os.PathLike[str], 
         raise HubError(f"cannot pull into {target}: not empty ({len(existing)} entries, e.g. {existing[0]!r}); "
                        f"choose an empty/new directory or pass overwrite=True (--overwrite)")
     if rev is None:
-        return _pull_remote(repo_id, repo_type, revision, target)
+        from huggingface_hub import snapshot_download
+
+        return Path(snapshot_download(repo_id, repo_type=repo_type, revision=None if revision == LATEST else revision,
+                                      local_dir=target, endpoint=_endpoint()))
     git_dir = _git_dir(root, repo_id, repo_type)
     previous = _read_record(target) if existing else {}
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -362,10 +329,14 @@ def _read_record(root: Path) -> dict[str, str]:
 
 def _remove_stale(git_dir: Path, old: str, new: str, target: Path) -> None:
     """Remove the files ``old`` brought that ``new`` lacks, if unmodified (the hub keeps them); log the rest."""
-    before, after = _tree(git_dir, old), _tree(git_dir, new)
-    stale = [target / rel for rel in before if rel not in after and (target / rel).is_file()]
-    for path, sha in zip(stale, _hash(git_dir, stale, write=False), strict=True):
-        if sha == before[path.relative_to(target).as_posix()][0]:
+    def blobs(commit: str) -> dict[str, str]:
+        rows = _git(git_dir, "ls-tree", "-r", "-z", "--full-tree", commit).split("\0")
+        return {path: meta.split()[2] for meta, _, path in (r.partition("\t") for r in rows if r)}
+
+    before, after = blobs(old), blobs(new)
+    for rel in (r for r in before if r not in after and (target / r).is_file()):
+        path = target / rel
+        if _git(git_dir, "hash-object", "--no-filters", str(path.absolute())).strip() == before[rel]:
             path.unlink()
         else:
             logger.warning("kept %s: modified, and not part of this revision", path)
@@ -374,19 +345,20 @@ def _remove_stale(git_dir: Path, old: str, new: str, target: Path) -> None:
 def list_repos(hub: str | os.PathLike[str] | None = None, repo_type: RepoType | None = None) -> list[RepoInfo]:
     """Every repository with at least one revision, sorted by type then id."""
     root = hub_root(hub)
-    repos = []
-    for kind in REPO_TYPES if repo_type is None else (_check_type(repo_type),):
-        for git_dir in sorted((root / f"{kind}s").glob("*/*/repo.git")):
-            repo_id = f"{git_dir.parent.parent.name}/{git_dir.parent.name}"
-            if _REPO_ID_RE.match(repo_id) and (info := _repo_info(root, repo_id, kind)).revisions:
-                repos.append(info)
-    return repos
+    kinds = REPO_TYPES if repo_type is None else (repo_type,)
+    for kind in kinds:
+        _check("ns/name", kind)
+    found = ((kind, f"{g.parent.parent.name}/{g.parent.name}") for kind in kinds
+             for g in sorted((root / f"{kind}s").glob("*/*/repo.git")))
+    infos = (_repo(root, rid, kind, required=False) for kind, rid in found if _REPO_ID_RE.match(rid))
+    return [i for i in infos if i.revisions]
 
 
 def list_revisions(repo_id: str, *, repo_type: RepoType = "dataset",
                    hub: str | os.PathLike[str] | None = None) -> list[Revision]:
     """The revisions of one repository in push order (the last one is ``latest``)."""
-    return list(_require_repo(hub_root(hub), repo_id, repo_type).revisions)
+    _check(repo_id, repo_type)
+    return list(_repo(hub_root(hub), repo_id, repo_type).revisions)
 
 
 def _endpoint() -> str:
@@ -403,41 +375,30 @@ def _push_remote(src: Path, repo_id: str, repo_type: str, message: str | None, r
     api = HfApi(endpoint=_endpoint())
     api.create_repo(repo_id, repo_type=repo_type, exist_ok=True)
     tags = sorted(t.name for t in api.list_repo_refs(repo_id, repo_type=repo_type).tags)
-    name, text = revision or _next_auto_name(tags), message or _default_message(revision or _next_auto_name(tags))
+    name = revision or _next_name(tags)
     if name in tags:
         raise HubError(f"revision {name!r} of {repo_type} {repo_id!r} already exists at {_endpoint()}; existing: "
                        f"{', '.join(tags)}")
     ignore = [q for p in exclude
               for q in ([p[1:], f"{p[1:]}/*"] if p[0] == "/" else [p, f"*/{p}", f"{p}/*", f"*/{p}/*"])]
+    text = message or _default_message(name)
     commit = api.upload_folder(folder_path=src, repo_id=repo_id, repo_type=repo_type, commit_message=text,
                                ignore_patterns=ignore, delete_patterns="*")  # "*": the commit mirrors the folder
     api.create_tag(repo_id, tag=name, revision=commit.oid, tag_message=text, repo_type=repo_type)
     return name
 
 
-def _pull_remote(repo_id: str, repo_type: str, revision: str, target: Path) -> Path:
-    from huggingface_hub import snapshot_download
-
-    return Path(snapshot_download(repo_id, repo_type=repo_type, revision=None if revision == LATEST else revision,
-                                  local_dir=target, endpoint=_endpoint()))
-
-
-class _ArgumentParser(argparse.ArgumentParser):
+class _Parser(argparse.ArgumentParser):
     """Usage errors as one line on stderr and exit code 2, like every other refusal of this CLI."""
 
-    def error(self, message: str) -> Any:
+    def error(self, message: str) -> NoReturn:
         self.exit(2, f"error: {self.prog}: {message} (see --help)\n")
 
 
-def _table(rows: list[list[str]]) -> str:
-    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
-    return "".join("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() + "\n" for r in rows)
-
-
-def _describe(verb: str, args: argparse.Namespace, repo_id: str, name: str, where: object) -> str:
+def _describe(verb: str, args: argparse.Namespace, repo_id: str, name: str, where: str) -> str:
     if args.remote:
         return f"{verb} {args.type} {repo_id}@{name} ({_endpoint()})\n"
-    rev = _pick_revision(_require_repo(hub_root(args.hub), repo_id, args.type), name)
+    rev = _pick(_repo(hub_root(args.hub), repo_id, args.type), name)
     return f"{verb} {args.type} {repo_id}@{rev.name} ({rev.files} files, {rev.total_bytes / 2**20:.1f} MiB) {where}\n"
 
 
@@ -463,19 +424,21 @@ def _cmd_list(args: argparse.Namespace) -> str:
     if args.repo_id is None:
         infos = list_repos(root, args.type)
     else:
-        types = [args.type] if args.type else [t for t in REPO_TYPES if _repo_info(root, args.repo_id, t).revisions]
-        infos = [_require_repo(root, args.repo_id, t) for t in types or ["dataset"]]
+        types = [args.type] if args.type else [t for t in REPO_TYPES if _revisions(_git_dir(root, args.repo_id, t))]
+        infos = [_repo(root, validate_repo_id(args.repo_id), t) for t in types or ["dataset"]]
     if args.json:
         return json.dumps([{**dataclasses.asdict(i), "path": str(i.path)} for i in infos], indent=2) + "\n"
-    rows = [[i.repo_type, i.repo_id, r.name + (" (latest)" if r is i.latest else ""), r.timestamp, str(r.files),
-             f"{r.total_bytes / 2**20:.1f} MiB", r.commit[:12], r.message] for i in infos for r in i.revisions]
-    head = ["TYPE", "REPO", "REVISION", "PUSHED", "FILES", "SIZE", "COMMIT", "MESSAGE"]
-    return _table([head, *rows]) if rows else f"no repos in hub {root}\n"
+    rows = [["TYPE", "REPO", "REVISION", "PUSHED", "FILES", "SIZE", "COMMIT", "MESSAGE"]]
+    rows += [[i.repo_type, i.repo_id, r.name + (" (latest)" if r is i.latest else ""), r.timestamp, str(r.files),
+              f"{r.total_bytes / 2**20:.1f} MiB", r.commit[:12], r.message] for i in infos for r in i.revisions]
+    widths = [max(map(len, col)) for col in zip(*rows, strict=True)]
+    table = "".join("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() + "\n" for r in rows)
+    return table if len(rows) > 1 else f"no repos in hub {root}\n"
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = _ArgumentParser(prog="python -m gpayn_data.hub", description=__doc__.splitlines()[0])
-    common = _ArgumentParser(add_help=False)
+    ap = _Parser(prog="python -m gpayn_data.hub", description=__doc__.splitlines()[0])
+    common = _Parser(add_help=False)
     common.add_argument("-v", "--verbose", action="count", default=0, help="log progress (-vv: debug, tracebacks)")
     common.add_argument("--hub", default=None, help=f"hub directory (default ${ENV_HUB} or ~/.cache/gpayn/hub)")
     sub = ap.add_subparsers(dest="command", required=True, help="what to do")
