@@ -50,6 +50,10 @@ class StoredEpisode:
     """Caption of the video (default "episode <index>")."""
     rotation: bool = True
     """Whether ``actions`` include the wrist rotation dims (the env's ``rotation`` option)."""
+    object_source: str = ""
+    """What the env is built from: ``object`` itself, or the mesh file a mesh-file object was imported from."""
+    object_mass: float | None = None
+    """The mass [kg] of a mesh-file object (None for named objects)."""
 
 
 def read_episode_frames(root: Path, index: int, columns: list[str] | None = None):  # noqa: ANN201 - pa.Table
@@ -90,8 +94,10 @@ def load_episode(root: Path, index: int, table=None) -> StoredEpisode:  # noqa: 
     collection = read_collection(root) or {}
     config = collection.get("config", {})
     runs = collection.get("runs", [])
+    source, mass = object_source(config, str(row["object"]))
     return StoredEpisode(
         index=index, seed=int(row["seed"]), object=str(row["object"]), generator=str(row["grasp_generator"]),
+        object_source=source, object_mass=mass,
         states=F.policy_state(np.stack(data[F.STATE].to_numpy(zero_copy_only=False)),
                               np.stack(data[F.ENV_STATE].to_numpy(zero_copy_only=False))),
         actions=np.stack(data[F.ACTION].to_numpy(zero_copy_only=False)),
@@ -101,6 +107,22 @@ def load_episode(root: Path, index: int, table=None) -> StoredEpisode:  # noqa: 
         recorded_with=", ".join(sorted({r.get("code_version", "?") for r in runs})) or "unknown")
 
 
+def object_source(config: dict, name: str) -> tuple[str, float | None]:
+    """How to rebuild the dataset object ``name``: a mesh-file object (``collect --object PATH``) by the file and the
+    mass its collection config recorded, any other by its name."""
+    from envs.mesh_import import mesh_object_name
+    from gpayn_data.collect_config import split_object_ref
+
+    for entry in config.get("objects", []):
+        path, mass = split_object_ref(entry)
+        if mass is not None and mesh_object_name(path) == name:
+            if not Path(path).is_file():
+                raise GpaynError(f"episode object {name} was imported from {path}, which no longer exists; put "
+                                 "the mesh back there to replay it")
+            return path, mass
+    return name, None
+
+
 Hook = Callable[[object, int, dict], None]
 
 
@@ -108,8 +130,8 @@ def replay_env(ep: StoredEpisode):  # noqa: ANN201 - an ICubGraspEnv
     """A state-only env that can replay ``ep`` (and any episode with the same object, generator, cap, rotation)."""
     from envs import ICubGraspEnv
 
-    return ICubGraspEnv(object=ep.object, grasp_generator=ep.generator, obs_mode="state",
-                        max_episode_steps=ep.max_episode_steps, rotation=ep.rotation)
+    return ICubGraspEnv(object=ep.object_source or ep.object, object_mass=ep.object_mass, obs_mode="state",
+                        grasp_generator=ep.generator, max_episode_steps=ep.max_episode_steps, rotation=ep.rotation)
 
 
 def replay(ep: StoredEpisode, on_frame: Hook | None = None, env=None) -> dict:  # noqa: ANN001

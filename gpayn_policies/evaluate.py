@@ -78,7 +78,8 @@ def main(argv: list[str] | None = None) -> int:
         from gpayn_policies.videos import evaluation_videos
 
         for kind, video in evaluation_videos(ev, cfg.object, cfg.generator, cfg.max_episode_steps, out / "videos",
-                                             a.video_stride, rotation=cfg.rotation).items():
+                                             a.video_stride, rotation=cfg.rotation,
+                                             object_mass=cfg.object_mass).items():
             print(f"wrote {video} (first {kind})")
     env.close()
     return 0

@@ -279,7 +279,8 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
                     record = cfg.is_grasp_env and (cfg.eval_videos == "all" or (cfg.eval_videos == "final" and final))
                     ev = evaluate_policy(run.agent, eval_envs, cfg.eval_episodes, eval_obs, record=record)
                     videos = evaluation_videos(ev, cfg.object, cfg.generator, cfg.max_episode_steps,
-                                               out / ".videos", rotation=cfg.rotation) if record else None
+                                               out / ".videos", rotation=cfg.rotation,
+                                               object_mass=cfg.object_mass) if record else None
                     timing["eval"] += time.perf_counter() - tic
                     row = {"step": run.step, "updates": run.agent.num_updates, "success_rate": ev.success_rate,
                            "ci_low": ev.ci_low, "ci_high": ev.ci_high, "mean_length": ev.mean_length,

@@ -13,7 +13,7 @@ from gpayn_policies.evaluation import EvalResult
 
 
 def evaluation_videos(result: EvalResult, object_name: str, generator: str, max_episode_steps: int, out: Path,
-                      stride: int = 4, rotation: bool = True) -> dict[str, Path]:
+                      stride: int = 4, rotation: bool = True, object_mass: float | None = None) -> dict[str, Path]:
     """MP4s of the first successful and the first failed episode of ``result`` (recorded with ``record=True``);
     returns {"success": path, "failure": path} for those that exist."""
     from gpayn_data.metadata import code_version
@@ -30,6 +30,6 @@ def evaluation_videos(result: EvalResult, object_name: str, generator: str, max_
                            states=track["states"], actions=track["actions"], rewards=track["rewards"],
                            cause=first["cause"], success=wanted, max_episode_steps=max_episode_steps,
                            recorded_with=code_version(), label=f"evaluation episode (seed {first['seed']})",
-                           rotation=rotation)
+                           rotation=rotation, object_mass=object_mass)
         written[kind] = write_video(ep, out / f"{kind}_seed{first['seed']}.mp4", "close", stride)
     return written

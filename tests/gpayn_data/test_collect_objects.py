@@ -31,6 +31,12 @@ def test_collect_takes_a_mesh_file_and_its_mass(box_obj: Path, tmp_path: Path, m
                     *TINY]) == 0
     table = episodes(root=root)
     assert list(table["object"]) == ["box_mesh"] and list(table["length"]) == [3]
+    # render/enrich rebuild the object from the file and mass the collection recorded, and replay it exactly
+    from gpayn_data.render import load_episode, replay
+
+    ep = load_episode(root, 0)
+    assert (ep.object, ep.object_source, ep.object_mass) == ("box_mesh", str(box_obj.resolve()), 0.3)
+    assert replay(ep)["cause"] == table["cause"][0]  # raises ReplayDivergence at a state that differs
 
 
 def test_collect_takes_a_real_mesh_by_name(tmp_path: Path) -> None:
