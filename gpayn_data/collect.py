@@ -58,6 +58,9 @@ def prepare(cfg: CollectConfig) -> tuple[bool, list[dict], dict | None]:
     collection = existing_collection(root, resume=cfg.resume, run="run", choose="--root/--repo")
     if collection is None:
         return True, [], None
+    if "derived_from" in collection:
+        raise GpaynError(f"{root} was made by gpayn_data.edit from {collection['derived_from']['root']}; its episodes "
+                         "no longer follow the collection's seeds, so collect into a new dataset instead")
     interrupted = collection["runs"] and collection["runs"][-1]["status"] != "complete"
     same = collection["config"] == cfg.dataset_config()
     if not cfg.resume and not (interrupted and same):

@@ -262,6 +262,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--steps", type=int, default=None, help="override the budget's env steps per run")
     ap.add_argument("--eval-every", type=int, default=None, help="override the budget's evaluation interval")
     ap.add_argument("--eval-episodes", type=int, default=None, help="override the budget's episodes per evaluation")
+    ap.add_argument("--max-episode-steps", type=int, default=None,
+                    help="override the budget's cap on training and evaluation episodes (not the demos')")
     ap.add_argument("--demo-episodes", type=int, default=None, help="override the budget's demo dataset size")
     a = ap.parse_args(argv)
     from gpayn_policies.methods import available
@@ -279,7 +281,7 @@ def main(argv: list[str] | None = None) -> int:
     labels = methods + [v for v in variants if v not in methods]
     first = next(iter(exps.values()))
     seeds = _seeds(a.seeds) if a.seeds is not None else [int(first.get("seed", 0))]
-    for flag in ("steps", "eval_every", "eval_episodes", "demo_episodes", "parallel"):
+    for flag in ("steps", "eval_every", "eval_episodes", "max_episode_steps", "demo_episodes", "parallel"):
         if getattr(a, flag) is not None and getattr(a, flag) < 1:
             raise GpaynError(f"--{flag.replace('_', '-')} must be >= 1, got {getattr(a, flag)}")
     from gpayn_policies.grid import RunSpec, run_grid, start_client
@@ -288,7 +290,8 @@ def main(argv: list[str] | None = None) -> int:
     out = a.out or Path("outputs/experiments") / (f"{pairs[0][0]}__{pairs[0][1]}__{a.budget}" if single
                                                   else f"grid__{a.budget}")
     pair_dirs = {f"{o}__{g}": out if single else out / f"{o}__{g}" for o, g in pairs}
-    overrides = {k: getattr(a, k) for k in ("steps", "eval_every", "eval_episodes") if getattr(a, k) is not None}
+    overrides = {k: getattr(a, k) for k in ("steps", "eval_every", "eval_episodes", "max_episode_steps")
+                 if getattr(a, k) is not None}
     budgets, datasets, runs = {}, {}, []
     for o, g in pairs:
         key = f"{o}__{g}"

@@ -20,8 +20,8 @@ os.environ.setdefault("HF_HUB_OFFLINE", "1")
 def _grid(out: Path, data: Path) -> subprocess.CompletedProcess:
     cmd = [sys.executable, "-m", "gpayn_policies.experiment", "--object", "004_sugar_box", "--generator",
            "superquadric,vgn", "--methods", "sac", "--variant", "broken=sac:batch_size=0", "--seeds", "0",
-           "--budget", "cpu", "--steps", "20", "--eval-every", "20", "--eval-episodes", "1", "--demo-episodes", "1",
-           "--parallel", "2", "--out", str(out)]
+           "--budget", "cpu", "--steps", "20", "--eval-every", "20", "--eval-episodes", "1",
+           "--max-episode-steps", "100", "--demo-episodes", "1", "--parallel", "2", "--out", str(out)]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=data)
 
 

@@ -1,6 +1,8 @@
 """A real Dask cluster started from the command line (a scheduler and two worker processes on 127.0.0.1): a tiny
 grid (2 methods x 2 seeds, reduced in CI) whose driver is SIGKILLed mid-run and started again ends with every run
-trained exactly once and the same weights as an uninterrupted grid."""
+trained exactly once and (full size) the same weights as an uninterrupted grid. The reduced form leaves out the
+uninterrupted reference grid: that a resumed run equals an uninterrupted one is ``test_training.py``'s exact-resume
+test, through the same checkpoint path."""
 
 from __future__ import annotations
 
@@ -55,6 +57,7 @@ def _cmd(address: str, out: Path) -> list[str]:
             "superquadric", "--methods", "sac", "--variant", "sac_small=sac:hidden_sizes=[32,32]",
             "--seeds", ",".join(map(str, SEEDS)),
             "--budget", "cpu", "--steps", str(STEPS), "--eval-every", str(STEPS // 3), "--eval-episodes", "1",
+            "--max-episode-steps", "100",
             "--demo-episodes", "1", "--scheduler", address, "--out", str(out)]
 
 
@@ -66,11 +69,12 @@ def _weights(run: Path) -> dict[str, torch.Tensor]:
 
 @pytest.mark.slow
 def test_killed_driver_rerun_trains_every_run_exactly_once(scheduler) -> None:
-    """GPAYN_REDUCED=1 (CI): 2 methods x 1 seed x 150 steps; otherwise 2 x 2 x 3000."""
+    """GPAYN_REDUCED=1 (CI): 2 methods x 1 seed x 150 steps, no reference grid; otherwise 2 x 2 x 3000."""
     address, work = scheduler
-    reference = subprocess.run(_cmd(address, work / "reference"), cwd=work, capture_output=True, text=True,
-                               timeout=1200)
-    assert reference.returncode == 0, reference.stderr[-3000:]
+    if not REDUCED:
+        reference = subprocess.run(_cmd(address, work / "reference"), cwd=work, capture_output=True, text=True,
+                                   timeout=1200)
+        assert reference.returncode == 0, reference.stderr[-3000:]
     killed = subprocess.Popen(_cmd(address, work / "killed"), cwd=work, stdout=subprocess.PIPE,
                               stderr=subprocess.STDOUT, text=True)
     deadline = time.time() + 600
@@ -85,6 +89,8 @@ def test_killed_driver_rerun_trains_every_run_exactly_once(scheduler) -> None:
             a, b = (work / d / "runs" / label / f"seed{seed}" for d in ("reference", "killed"))
             rows = [json.loads(x)["step"] for x in (b / "metrics.jsonl").read_text().splitlines()]
             assert rows == [STEPS // 3, 2 * (STEPS // 3), STEPS], f"{label} seed {seed}: evaluations {rows}"
+            if REDUCED:
+                continue
             wa, wb = _weights(a), _weights(b)
             assert wa.keys() == wb.keys() and all(torch.equal(wa[k], wb[k]) for k in wa), f"{label} seed {seed}"
     results = json.loads((work / "killed" / "results.json").read_text())

@@ -52,7 +52,7 @@ def test_multi_seed_experiment_writes_results_for_every_seed(tmp_path: Path, mon
     out = tmp_path / "exp"
     methods = ["gpayn"] if os.environ.get("GPAYN_REDUCED") == "1" else ["gpayn", "sac"]  # CI: 2 runs, not 4
     argv = ["--methods", ",".join(methods), "--seeds", "0,1", "--steps", "40", "--eval-every", "20",
-            "--eval-episodes", "1", "--demo-episodes", "2", "--out", str(out)]
+            "--eval-episodes", "1", "--max-episode-steps", "100", "--demo-episodes", "1", "--out", str(out)]
     assert main(argv) == 0
     r = json.loads((out / "results.json").read_text())
     assert set(r["methods"]) == set(methods)

@@ -100,14 +100,16 @@ def test_train_cli_writes_checkpoints_cards_and_refuses_to_overwrite(demos: Path
 @pytest.mark.parametrize("method", ["gpayn", "oerld"])
 def test_interrupted_and_resumed_run_equals_an_uninterrupted_one(method: str, demos: Path, tmp_path: Path) -> None:
     """Train 60 steps; separately train 30, stop, resume to 60: identical weights, buffer and metrics. The OERLD run
-    also keeps an averaged actor, which evaluation acts with and the card names."""
+    also keeps an averaged actor, which evaluation acts with and the card names, and runs its updates in the (default)
+    learner process; the G-PAYN run in a learner thread, which spares three process start-ups."""
     config = tmp_path / "ema.yaml"
     config.write_text("sac: {actor_ema_tau: 0.1}\n")
-    ema = ["--config", str(config)] if method == "oerld" else []
+    averaged = method == "oerld"
+    extra = ["--config", str(config)] if averaged else ["--learner", "thread"]
 
     def args(out: Path, steps: int) -> list[str]:
         return ["--method", method, "--dataset", "local/sugar", "--dataset-root", str(demos), "--steps", str(steps),
-                "--eval-every", "30", "--output", str(out), "--train-freq", "3", *ema, *TINY]
+                "--eval-every", "30", "--output", str(out), "--train-freq", "3", *extra, *TINY]
 
     assert train_main(args(tmp_path / "straight", 60)) == 0
     assert train_main(args(tmp_path / "resumed", 30)) == 0
@@ -115,11 +117,11 @@ def test_interrupted_and_resumed_run_equals_an_uninterrupted_one(method: str, de
     a, _ = from_pretrained(tmp_path / "straight")
     b, _ = from_pretrained(tmp_path / "resumed")
     assert (a.actor_ema is not None) == (method == "oerld")
-    for name in ("actor", "critic", "critic_target") + (("actor_ema",) if ema else ()):
+    for name in ("actor", "critic", "critic_target") + (("actor_ema",) if averaged else ()):
         for (k, x), y in zip(getattr(a, name).state_dict().items(), getattr(b, name).state_dict().values(),
                              strict=True):
             assert torch.equal(x, y), f"{name}.{k}"
-    if ema:
+    if averaged:
         assert not torch.equal(a.actor_ema.head.weight, a.actor.head.weight)
         assert "averaged (Polyak, tau 0.1 per update)" in (tmp_path / "straight/checkpoints/last/README.md").read_text()
     rows = [[json.loads(x) for x in (tmp_path / r / "metrics.jsonl").read_text().splitlines()]
