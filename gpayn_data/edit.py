@@ -92,23 +92,22 @@ def main(argv: list[str] | None = None) -> int:
     if a.out.exists():
         raise GpaynError(f"{a.out} already exists; choose a new --out (nothing was changed)")
     total = len(episodes(root=root))
+    if a.delete:  # every check before LeRobot loads anything
+        dropped = _parse_indices(a.delete, total)
+        splits = {"": [i for i in range(total) if i not in dropped]}
+        if not splits[""]:
+            raise GpaynError("--delete would leave no episodes")
+    else:
+        splits = _parse_splits(a.split, total)
     src = LeRobotDataset(a.repo_id, root=root, video_backend="pyav")
     if a.delete:
-        dropped = _parse_indices(a.delete, total)
-        kept = [i for i in range(total) if i not in dropped]
-        if not kept:
-            raise GpaynError("--delete would leave no episodes")
         dataset_tools.delete_episodes(src, dropped, output_dir=a.out, repo_id=a.out_repo or f"{a.repo_id}_edited")
-        restore_episode_columns(root, a.out, kept)
-        print(f"wrote {a.out}: {len(kept)} of {total} episodes")
-        return 0
-    splits = _parse_splits(a.split, total)
-    dataset_tools.split_dataset(src, splits, output_dir=a.out)
+    else:
+        dataset_tools.split_dataset(src, splits, output_dir=a.out)
     for name, kept in splits.items():
         restore_episode_columns(root, a.out / name, sorted(kept))
-        print(f"wrote {a.out / name}: {len(kept)} episodes")
+        print(f"wrote {a.out / name}: {len(kept)} of {total} episodes")
     return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())
