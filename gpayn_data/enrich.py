@@ -56,9 +56,17 @@ class EnrichConfig:
     """Episodes between finalizations of the output (as ``collect``)."""
     clip_weights: str | None = None
     """CLIP weights file (default ``$GPAYN_CLIP_WEIGHTS``, else open_clip's "openai" download, else random)."""
+    push: str | None = None
+    """Local-hub repo id the finished output is pushed to as a new revision (``--push``), or None."""
+    hub: str | None = None
+    """Hub directory for ``push`` (default ``$GPAYN_HUB`` or ``~/.cache/gpayn/hub``)."""
 
     def __post_init__(self) -> None:
+        from gpayn_data.hub import validate_repo_id
         from gpayn_data.metadata import default_root
+
+        if self.push is not None:
+            validate_repo_id(self.push)  # before hours of rendering, not after
 
         for name, repo in (("source", self.repo_id), ("--out-repo", self.out_repo_id)):
             if not REPO_ID_RE.match(repo):
@@ -180,13 +188,16 @@ def parse_args(argv: list[str] | None) -> EnrichConfig:
     ap.add_argument("--clip-weights", default=None,
                     help="CLIP weights file (default $GPAYN_CLIP_WEIGHTS, else open_clip's 'openai' download, else a "
                          "random init of the same architecture, with a warning)")
+    ap.add_argument("--push", default=None, metavar="REPO_ID",
+                    help="when finished, push the output to the local hub as a new revision of REPO_ID")
+    ap.add_argument("--hub", default=None, help="hub directory for --push (default $GPAYN_HUB or ~/.cache/gpayn/hub)")
     ap.add_argument("-v", "--verbose", action="store_true", help="log every episode and the LeRobot writer's messages")
     a = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO if a.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     return EnrichConfig(repo_id=a.repo, out_repo_id=a.out_repo, root=a.root, out_root=a.out_root, images=a.images,
                         clip=a.clip, workers=a.workers, device=a.device, batch_size=a.batch_size, resume=a.resume,
-                        checkpoint_every=a.checkpoint_every, clip_weights=a.clip_weights)
+                        checkpoint_every=a.checkpoint_every, clip_weights=a.clip_weights, push=a.push, hub=a.hub)
 
 
 def _out_config(src: Source, cfg: EnrichConfig) -> dict:
@@ -301,6 +312,12 @@ def run(cfg: EnrichConfig) -> int:
           f"{render.fps:.2f} frames/s per worker x {cfg.workers}"
           + (f", CLIP {clip.timer.fps:.2f} frames/s (batch {cfg.batch_size}, {cfg.device}, weights {clip.source})"
              if clip else ""))
+    if cfg.push:
+        from gpayn_data import hub
+
+        added = "+".join(k for k, v in cfg.added().items() if v)
+        name = hub.push(cfg.out_root, cfg.push, hub=cfg.hub, message=f"enrich {cfg.repo_id} with {added}")  # type: ignore[arg-type]
+        print(f"pushed dataset {cfg.push}@{name} to {hub.hub_root(cfg.hub)}")
     return 0
 
 

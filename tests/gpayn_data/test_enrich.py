@@ -78,8 +78,18 @@ def enriched(source: Path, clip_weights: Path) -> tuple[Path, dict[str, str]]:
     before = _digest(source)
     out = source.parent / "enriched"
     assert enrich(["local/state", "--root", str(source), "--images", "--clip", "--out-repo", "local/enriched",
-                   "--out-root", str(out), "--batch-size", "8"]) == 0
+                   "--out-root", str(out), "--batch-size", "8", "--push", "local/enriched",
+                   "--hub", str(source.parent / "hub")]) == 0
     return out, before
+
+
+def test_the_finished_enrich_is_pushed_as_a_hub_revision(enriched) -> None:
+    from gpayn_data import hub
+
+    out, _ = enriched
+    [rev] = hub.list_revisions("local/enriched", hub=out.parent / "hub")
+    assert rev.name == "v1" and "with images+clip" in rev.message
+    assert rev.files == sum(1 for p in out.rglob("*") if p.is_file() and p.relative_to(out).parts[0] != "images")
 
 
 def test_enriched_dataset_equals_collecting_with_images_and_clip(enriched, direct: Path) -> None:
