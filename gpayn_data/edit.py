@@ -19,12 +19,12 @@ from envs.errors import GpaynError, cli_main
 from gpayn_data.metadata import EPISODE_PREFIX, default_root, episodes, read_collection, write_collection
 
 
-def restore_episode_columns(src_root: Path, dst_root: Path, kept: list[int]) -> None:
+def restore_episode_columns(src_root: Path, dst_root: Path, kept: list[int], table=None) -> None:  # noqa: ANN001
     """Give the dataset at ``dst_root`` (episode ``i`` = source episode ``kept[i]``) the source's ``gpayn/*``
-    columns and collection record."""
+    columns and collection record; ``table`` is the source's ``episodes()`` table when the caller has it."""
     import pandas as pd
 
-    table = episodes(root=src_root).set_index("episode_index")
+    table = (episodes(root=src_root) if table is None else table).set_index("episode_index")
     for path in sorted((dst_root / "meta" / "episodes").rglob("*.parquet")):
         df = pd.read_parquet(path)
         for col in table.columns:
@@ -91,7 +91,8 @@ def main(argv: list[str] | None = None) -> int:
         raise GpaynError(f"no dataset at {root} (give --root)")
     if a.out.exists():
         raise GpaynError(f"{a.out} already exists; choose a new --out (nothing was changed)")
-    total = len(episodes(root=root))
+    table = episodes(root=root)
+    total = len(table)
     if a.delete:  # every check before LeRobot loads anything
         dropped = _parse_indices(a.delete, total)
         splits = {"": [i for i in range(total) if i not in dropped]}
@@ -105,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         dataset_tools.split_dataset(src, splits, output_dir=a.out)
     for name, kept in splits.items():
-        restore_episode_columns(root, a.out / name, sorted(kept))
+        restore_episode_columns(root, a.out / name, sorted(kept), table)
         print(f"wrote {a.out / name}: {len(kept)} of {total} episodes")
     return 0
 

@@ -116,10 +116,14 @@ def validate_revision(revision: str) -> str:
     return revision
 
 
-def _check(repo_id: str, repo_type: str, revision: str | None = None) -> None:
-    validate_repo_id(repo_id)
+def _check_type(repo_type: str) -> None:
     if repo_type not in REPO_TYPES:
         raise HubError(f"unknown repo type {repo_type!r}; valid choices: {', '.join(REPO_TYPES)}")
+
+
+def _check(repo_id: str, repo_type: str, revision: str | None = None) -> None:
+    validate_repo_id(repo_id)
+    _check_type(repo_type)
     if revision not in (None, LATEST):
         validate_revision(revision)
 
@@ -127,7 +131,9 @@ def _check(repo_id: str, repo_type: str, revision: str | None = None) -> None:
 def resolve(spec: str) -> tuple[str, str]:
     """Split ``"ns/name@v2"`` into ``("ns/name", "v2")``; without ``@`` the revision is ``"latest"``."""
     repo_id, sep, revision = spec.partition("@")
-    _check(repo_id, "dataset", revision if sep else None)
+    validate_repo_id(repo_id)
+    if sep and revision != LATEST:
+        validate_revision(revision)
     return repo_id, revision if sep else LATEST
 
 
@@ -347,7 +353,7 @@ def list_repos(hub: str | os.PathLike[str] | None = None, repo_type: RepoType | 
     root = hub_root(hub)
     kinds = REPO_TYPES if repo_type is None else (repo_type,)
     for kind in kinds:
-        _check("ns/name", kind)
+        _check_type(kind)
     found = ((kind, f"{g.parent.parent.name}/{g.parent.name}") for kind in kinds
              for g in sorted((root / f"{kind}s").glob("*/*/repo.git")))
     infos = (_repo(root, rid, kind, required=False) for kind, rid in found if _REPO_ID_RE.match(rid))

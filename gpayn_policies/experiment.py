@@ -30,6 +30,8 @@ import yaml
 from envs.errors import GpaynError, cli_main
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs" / "experiments"
+TRAIN_OVERRIDES = ("steps", "eval_every", "eval_episodes", "max_episode_steps")
+"""The ``--flags`` that override the budget's ``train`` section (each >= 1)."""
 
 
 def load_experiment(obj: str, generator: str, budget: str) -> dict:
@@ -281,7 +283,7 @@ def main(argv: list[str] | None = None) -> int:
     labels = methods + [v for v in variants if v not in methods]
     first = next(iter(exps.values()))
     seeds = _seeds(a.seeds) if a.seeds is not None else [int(first.get("seed", 0))]
-    for flag in ("steps", "eval_every", "eval_episodes", "max_episode_steps", "demo_episodes", "parallel"):
+    for flag in (*TRAIN_OVERRIDES, "demo_episodes", "parallel"):
         if getattr(a, flag) is not None and getattr(a, flag) < 1:
             raise GpaynError(f"--{flag.replace('_', '-')} must be >= 1, got {getattr(a, flag)}")
     from gpayn_policies.grid import RunSpec, run_grid, start_client
@@ -290,8 +292,7 @@ def main(argv: list[str] | None = None) -> int:
     out = a.out or Path("outputs/experiments") / (f"{pairs[0][0]}__{pairs[0][1]}__{a.budget}" if single
                                                   else f"grid__{a.budget}")
     pair_dirs = {f"{o}__{g}": out if single else out / f"{o}__{g}" for o, g in pairs}
-    overrides = {k: getattr(a, k) for k in ("steps", "eval_every", "eval_episodes", "max_episode_steps")
-                 if getattr(a, k) is not None}
+    overrides = {k: getattr(a, k) for k in TRAIN_OVERRIDES if getattr(a, k) is not None}
     budgets, datasets, runs = {}, {}, []
     for o, g in pairs:
         key = f"{o}__{g}"
