@@ -10,10 +10,9 @@ Sizes (``--dims``):
 - ``cpu``: the CPU budget's sizes, obs 23, action 15, 2 x 256, batch 256, one thread unless ``--threads``.
 
 Our runners: ``ours`` is the reference update (fp32, eager: the "before"); ``ours_fast`` adds the update speed-ups
-(``--fast``, default ``matmul_precision="bf16"``: the "after"). ``ours_pre`` (skip with
-``--no-pre-update-variant``; off by default at ``--dims cpu``)
-is the fp32 reference with ``actor_uses_updated_critic=False``. The last line is ``ratio X.XX``: ours_fast / SB3 on
-the first device.
+(``--fast``, default ``matmul_precision="bf16"``: the "after"; ``--fast compile``: ``torch.compile``d networks).
+``ours_pre`` (skip with ``--no-pre-update-variant``; off by default at ``--dims cpu``) is the fp32 reference with
+``actor_uses_updated_critic=False``. The last line is ``ratio X.XX``: ours_fast / SB3 on the first device.
 
     PYTHONPATH=. .venv/bin/python benchmarks/sac_update.py                 # paper sizes, CPU (+ CUDA when available)
     PYTHONPATH=. .venv/bin/python benchmarks/sac_update.py --dims cpu      # CPU budget: ms per update before/after
@@ -62,16 +61,31 @@ def _random_rows(n: int, obs_dim: int, action_dim: int, seed: int) -> dict[str, 
 
 FAST = {
     "bf16": {"matmul_precision": "bf16"},
+    "compile": {},
 }
-"""The ``--fast`` choices: the config of the ``ours_fast`` runner."""
+"""The ``--fast`` choices: the config of the ``ours_fast`` runner. ``compile`` keeps the fp32 config and wraps the
+actor's forward and both halves of the critic's forward in ``torch.compile`` (inductor: fused elementwise ops and a
+compiled backward); it is measured here only, not offered by the agent, because it has not paid for itself (README)."""
+
+
+def compile_networks(agent: SACAgent) -> None:
+    """``torch.compile`` the forward passes every update runs (one graph per input shape, no dynamic shapes)."""
+    agent.actor.forward = torch.compile(agent.actor.forward, dynamic=False)
+    agent.critic.obs_features = torch.compile(agent.critic.obs_features, dynamic=False)
+    agent.critic.q_from_features = torch.compile(agent.critic.q_from_features, dynamic=False)
+    agent.critic_target.obs_features = torch.compile(agent.critic_target.obs_features, dynamic=False)
+    agent.critic_target.q_from_features = torch.compile(agent.critic_target.q_from_features, dynamic=False)
 
 DIMS = {"paper": (2583, 15, [1024, 1024]), "cpu": (23, 15, [256, 256])}
 
 
-def build_ours(args: argparse.Namespace, device: str, rows: dict[str, np.ndarray], **overrides):
+def build_ours(args: argparse.Namespace, device: str, rows: dict[str, np.ndarray], compiled: bool = False,
+               **overrides):
     cfg = SACConfig(hidden_sizes=tuple(args.hidden), batch_size=args.batch, buffer_size=args.buffer_rows,
                     target_entropy=-float(args.action_dim), **overrides)
     agent = SACAgent(args.obs_dim, args.action_dim, cfg, device=device, seed=0)
+    if compiled:
+        compile_networks(agent)
     buffer = ReplayBuffer(args.buffer_rows, args.obs_dim, args.action_dim, device=device)
     buffer.add_batch(rows["obs"], rows["action"], rows["reward"], rows["next_obs"], rows["terminated"],
                      rows["truncated"])
@@ -126,7 +140,8 @@ def measure(args: argparse.Namespace, device: str) -> dict[str, float]:
     shared machine it tracks what a dedicated one would show better than wall time does.
     """
     rows = _random_rows(args.buffer_rows, args.obs_dim, args.action_dim, seed=0)
-    runners = {"ours": build_ours(args, device, rows), "ours_fast": build_ours(args, device, rows, **FAST[args.fast]),
+    fast = build_ours(args, device, rows, compiled=args.fast == "compile", **FAST[args.fast])
+    runners = {"ours": build_ours(args, device, rows), "ours_fast": fast,
                "sb3": build_sb3(args, device, rows)}
     if args.pre_update_variant:
         runners["ours_pre"] = build_ours(args, device, rows, actor_uses_updated_critic=False)
