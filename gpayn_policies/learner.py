@@ -2,10 +2,13 @@
 
 Updates come in bursts (1 every 10 env steps in the paper): run inline, the envs would sit idle during each one. The
 training loop samples each round's batches itself (so the replay buffer is only touched by it), hands them to a
-learner and goes on acting with a *copy* of the actor, refreshed at fixed points: when the next round is due and
-before an evaluation or checkpoint, after waiting for the running round. So the acting policy lags the learner by
-at most one round (``train_freq`` env steps), deterministically: the same run twice, or stopped and resumed at a
-checkpoint, takes the same actions, whichever learner runs the rounds.
+learner and goes on acting with a *copy* of the actor, refreshed at fixed points. With ``lag`` L, up to L rounds are
+in flight: submitting round k first waits for round k - L and then acts with the actor as it was right after that
+round (each round leaves a snapshot in one of L slots); an evaluation or checkpoint waits for every round. So the
+acting policy is at most L rounds (L * ``train_freq`` env steps) old, deterministically: the same run twice, or
+stopped and resumed at a checkpoint, takes the same actions, whichever learner runs the rounds. L = 1 alternates
+strictly; a larger L lets the learner work through the env's resets (~0.1-0.5 s each, several rounds' worth), which
+otherwise leave it idle while the loop, in turn, waits for it during plain steps.
 
 - ``ProcessLearner`` (default on the CPU): the rounds run in a spawned process holding its own copy of the agent.
   A thread is not enough there: the env step (MuJoCo + the IK's Python), acting and the update's ~200 small torch
@@ -24,6 +27,7 @@ import multiprocessing as mp
 import pickle
 import time
 import traceback
+from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import fields
 from typing import Protocol
@@ -50,10 +54,10 @@ class Learner(Protocol):
         """Take over ``agent`` (its state after demonstrations, offline steps or a restore)."""
 
     def submit(self, batches: Round) -> None:
-        """Wait for the running round, refresh ``acting_actor``, start this round in the background."""
+        """Wait for the round ``lag`` rounds back, refresh ``acting_actor`` from it, queue this round."""
 
     def sync(self, full: bool = False) -> None:
-        """Wait for the running round and refresh ``acting_actor``; ``full`` also brings the loop's agent up to date
+        """Wait for every queued round and refresh ``acting_actor``; ``full`` also brings the loop's agent up to date
         (weights, optimizers, temperature, counters: what evaluation and checkpoints read)."""
 
     def close(self) -> None: ...
@@ -66,43 +70,73 @@ def _run_round(agent: SACAgent, batches: Round) -> dict:
     return metrics
 
 
+class _Ring:
+    """Bookkeeping of the rounds in flight: round k writes its actor snapshot to slot k % lag."""
+
+    def __init__(self, lag: int) -> None:
+        if lag < 1:
+            raise ValueError(f"lag must be >= 1, got {lag}")
+        self.lag = lag
+        self.submitted = 0
+        self.in_flight: deque[int] = deque()  # slots of the queued rounds, oldest first
+
+    def next_slot(self) -> int:
+        slot = self.submitted % self.lag
+        self.submitted += 1
+        self.in_flight.append(slot)
+        return slot
+
+    @property
+    def full(self) -> bool:
+        return len(self.in_flight) >= self.lag
+
+
 class ThreadLearner:
     """Runs update rounds of ``agent`` in one worker thread; ``acting_actor`` is the copy the envs are driven with."""
 
     where = "thread"
 
-    def __init__(self) -> None:
+    def __init__(self, lag: int = 1) -> None:
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="gpayn-learner")
-        self._pending: Future | None = None
+        self._ring = _Ring(lag)
+        self._pending: deque[Future] = deque()
         self.metrics: dict = {}
         self.busy_s = 0.0
 
     def attach(self, agent: SACAgent) -> None:
         self.agent = agent
         self.acting_actor = acting_copy(agent.actor)
+        self._acting_vector = parameters_to_vector(self.acting_actor.parameters()).detach().clone()
+        vector_to_parameters(self._acting_vector, self.acting_actor.parameters())
+        self._slots = [self._acting_vector.clone() for _ in range(self._ring.lag)]
 
-    def _timed_round(self, batches: Round) -> dict:
+    def _timed_round(self, batches: Round, slot: int) -> dict:
         tic = time.perf_counter()
         metrics = _run_round(self.agent, batches)
+        with torch.no_grad():
+            self._slots[slot].copy_(parameters_to_vector(self.agent.actor.parameters()))
         self.busy_s += time.perf_counter() - tic
         return metrics
 
+    def _wait_oldest(self) -> None:
+        slot = self._ring.in_flight.popleft()
+        self.metrics = self._pending.popleft().result()
+        with torch.no_grad():
+            self._acting_vector.copy_(self._slots[slot])
+
     def submit(self, batches: Round) -> None:
-        self.sync()
+        if self._ring.full:
+            self._wait_oldest()
         if batches:
-            self._pending = self._pool.submit(self._timed_round, batches)
+            self._pending.append(self._pool.submit(self._timed_round, batches, self._ring.next_slot()))
 
     def sync(self, full: bool = False) -> None:
-        if self._pending is not None:
-            pending, self._pending = self._pending, None
-            self.metrics = pending.result()
-        with torch.no_grad():
-            for dst, src in zip(self.acting_actor.parameters(), self.agent.actor.parameters(), strict=True):
-                dst.copy_(src)
+        while self._pending:
+            self._wait_oldest()
 
     def close(self) -> None:
-        if self._pending is not None:
-            self._pending.cancel()
+        for pending in self._pending:
+            pending.cancel()
         self._pool.shutdown(wait=True)
 
 
@@ -137,7 +171,7 @@ def _serve(conn, threads: int) -> None:  # noqa: ANN001 - a Connection
     torch.set_num_threads(threads)
     torch.set_flush_denormal(True)
     _warm_up()
-    kind, (spec, actor_vector) = conn.recv()
+    kind, (spec, slots) = conn.recv()
     if kind == "close":
         return
     method_cls, obs_dim, action_dim, cfg, state = pickle.loads(spec)
@@ -156,9 +190,10 @@ def _serve(conn, threads: int) -> None:  # noqa: ANN001 - a Connection
             continue
         try:
             tic = time.perf_counter()
-            metrics = _run_round(agent, _unpack(payload))
+            slot, packed = payload
+            metrics = _run_round(agent, _unpack(packed))
             with torch.no_grad():
-                actor_vector.copy_(parameters_to_vector(agent.actor.parameters()))
+                slots[slot].copy_(parameters_to_vector(agent.actor.parameters()))
             conn.send(("done", ({k: float(v) for k, v in dict(metrics).items()}, time.perf_counter() - tic)))
         except NonFiniteLossError as exc:
             conn.send(("nonfinite", (exc.losses, exc.update)))
@@ -186,7 +221,8 @@ class ProcessLearner:
 
     where = "process"
 
-    def __init__(self, threads: int = 1) -> None:
+    def __init__(self, threads: int = 1, lag: int = 1) -> None:
+        self._ring = _Ring(lag)
         self.metrics: dict = {}
         self.busy_s = 0.0
         """Seconds the learner process spent in update rounds."""
@@ -195,7 +231,6 @@ class ProcessLearner:
         self._proc = ctx.Process(target=_serve, args=(child, threads), daemon=True, name="gpayn-learner")
         self._proc.start()
         child.close()
-        self._pending = False
 
     def attach(self, agent: SACAgent) -> None:
         """Give the process ``agent``'s current state (after demonstrations, offline steps or a restore)."""
@@ -203,9 +238,10 @@ class ProcessLearner:
         self.acting_actor = acting_copy(agent.actor)
         self._acting_vector = parameters_to_vector(self.acting_actor.parameters()).detach().clone()
         vector_to_parameters(self._acting_vector, self.acting_actor.parameters())  # its parameters view this vector
-        self._vector = self._acting_vector.clone().share_memory_()
+        # the slots the process writes each round's actor into (shared memory; read only once that round is done)
+        self._slots = [self._acting_vector.clone().share_memory_() for _ in range(self._ring.lag)]
         spec = pickle.dumps((type(agent.method), agent.obs_dim, agent.action_dim, agent.cfg, _state_bytes(agent)))
-        self._conn.send(("init", (spec, self._vector)))
+        self._conn.send(("init", (spec, self._slots)))
 
     @staticmethod
     def supports(cfg: object, device: torch.device | str) -> bool:
@@ -229,19 +265,22 @@ class ProcessLearner:
             raise LearnerProcessError(f"update failed in the learner process:\n{payload}")
         return kind, payload
 
+    def _wait_oldest(self) -> None:
+        slot = self._ring.in_flight.popleft()
+        _, (self.metrics, busy) = self._receive()
+        self.busy_s += busy
+        with torch.no_grad():  # a copy: vector_to_parameters would alias the shared slot the child overwrites
+            self._acting_vector.copy_(self._slots[slot])
+
     def submit(self, batches: Round) -> None:
-        self.sync()
+        if self._ring.full:
+            self._wait_oldest()
         if batches:
-            self._conn.send(("round", _pack(batches)))
-            self._pending = True
+            self._conn.send(("round", (self._ring.next_slot(), _pack(batches))))
 
     def sync(self, full: bool = False) -> None:
-        if self._pending:
-            self._pending = False
-            _, (self.metrics, busy) = self._receive()
-            self.busy_s += busy
-        with torch.no_grad():  # a copy: vector_to_parameters would alias the shared vector the child overwrites
-            self._acting_vector.copy_(self._vector)
+        while self._ring.in_flight:
+            self._wait_oldest()
         if full:
             self._conn.send(("pull", None))
             _, state = self._receive()
@@ -263,15 +302,16 @@ def methods_get(cfg: object) -> type:
     return methods.get(cfg.method)  # type: ignore[attr-defined]
 
 
-def make_learner(kind: str | None, cfg: object, device: torch.device | str, threads: int
+def make_learner(kind: str | None, cfg: object, device: torch.device | str, threads: int, lag: int = 1
                  ) -> ThreadLearner | ProcessLearner:
     """The learner of a run with method config ``cfg``: ``kind`` "thread", "process" or None (a process where
-    ``ProcessLearner.supports`` it). ``attach`` the agent before submitting rounds."""
+    ``ProcessLearner.supports`` it), with up to ``lag`` rounds in flight. ``attach`` the agent before submitting
+    rounds."""
     if kind not in (None, "thread", "process"):
         raise ValueError(f"learner must be thread or process, got {kind!r}")
     supported = ProcessLearner.supports(cfg, device)
     if kind == "process" and not supported:
         raise ValueError("a learner process needs a CPU run whose method class can be imported by name")
     if kind == "process" or (kind is None and supported):
-        return ProcessLearner(threads)
-    return ThreadLearner()
+        return ProcessLearner(threads, lag)
+    return ThreadLearner(lag)

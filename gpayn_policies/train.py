@@ -35,6 +35,8 @@ FLAGS = {  # flag -> (config key, type, help)
     "--seed": ("seed", int, "seed of the networks, sampling and training episodes"),
     "--device": ("device", str, "cpu or cuda (learner and, in vision mode, CLIP)"),
     "--learner": ("learner", str, "where update rounds run: process (default on CPU) or thread (default on CUDA)"),
+    "--learner-lag": ("learner_lag", int, "update rounds in flight; the acting policy is at most this many rounds old "
+                      "(default 1: strict alternation; more helps where the learner is the bottleneck)"),
     "--threads": ("threads", int, "torch threads of the learner (default 1; printed at start)"),
     "--output": ("output", str, "run folder (metrics, learning curve, checkpoints)"),
     "--num-envs": ("num_envs", int, "training envs (default 1)"),

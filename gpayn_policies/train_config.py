@@ -59,6 +59,9 @@ class TrainConfig:
     learner: str | None = None
     """Where update rounds run while the envs step: "process" (a spawned learner process; the default on the CPU:
     the env, acting and the update no longer share one GIL) or "thread" (the default on CUDA). See ``learner.py``."""
+    learner_lag: int = 1
+    """Update rounds the learner may have in flight; the acting policy is at most this many rounds old (1: strict
+    alternation, the acting actor one round old). See ``learner.py``."""
     rotation: bool = True
     """The policy commands wrist rotation (the paper's 15-D action). False: 12-D, rotation fixed at 0 as in every
     scripted demonstration (``--no-rotation``; not the paper's, see ``docs/learning.md``)."""
@@ -93,6 +96,8 @@ class TrainConfig:
             raise PolicyConfigError(f"eval_videos must be none, final or all, got {self.eval_videos!r}")
         if self.learner not in (None, "thread", "process"):
             raise PolicyConfigError(f"learner must be thread or process, got {self.learner!r}")
+        if self.learner_lag < 1:
+            raise PolicyConfigError(f"learner_lag must be >= 1, got {self.learner_lag}")
         if self.threads is not None and self.threads < 1:
             raise PolicyConfigError(f"threads must be >= 1, got {self.threads}")
         if self.is_grasp_env:

@@ -3,10 +3,10 @@
 1. threads, envs (``num_envs`` worker processes + ``eval_envs`` evaluation processes), the run (agent, buffers);
    the dataset's demonstrations go where the method wants them; the method's offline steps (AWAC) run;
 2. each step: act with the stochastic policy on all envs, send the actions to the env processes, hand the update
-   round that is due to the learner thread (``learner.py``: it runs while the envs simulate, and the envs are driven
-   by a copy of the actor refreshed when the next round starts), then store the transitions (terminated and
-   truncated apart; the true final observation of an auto-reset episode; a diverged-simulation step is never
-   stored);
+   round that is due to the learner (``learner.py``: it runs while the envs simulate, and the envs are driven by a
+   copy of the actor refreshed from the round ``learner_lag`` rounds back when the next round is queued), then
+   store the transitions (terminated and truncated apart; the true final observation of an auto-reset episode; a
+   diverged-simulation step is never stored);
 3. every ``eval_every`` steps: deterministic evaluation in parallel envs, a metrics line (JSONL + CSV), the
    learning-curve PNG and a checkpoint ``checkpoints/<step>/`` (``checkpoints/last`` points at the newest); the
    training episodes then restart from seeds derived from the step, exactly as a ``--resume`` from that checkpoint
@@ -15,8 +15,8 @@
 4. NaN/inf losses stop with a clear message; the last good checkpoint stays.
 
 Overlap: the round due at step t samples transitions up to t-1 (the one being simulated is stored after it) and the
-acting policy lags the learner by at most one round (``train_freq`` steps); on 2 cores the learner and the envs run
-side by side. Both are deterministic, so runs (and resumed runs) repeat exactly.
+acting policy lags the learner by at most ``learner_lag`` rounds (``learner_lag * train_freq`` steps); on 2 cores
+the learner and the envs run side by side. Both are deterministic, so runs (and resumed runs) repeat exactly.
 The same loop trains on any Box env (``cfg.env``, e.g. Pendulum-v1), which is how the SAC core is checked.
 """
 
@@ -172,7 +172,8 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
     (out / "train_config.json").write_text(json.dumps(cfg.to_dict(), indent=2))
 
     with contextlib.ExitStack() as stack:  # closes the learner and the envs however the run ends
-        learner = make_learner(cfg.learner, cfg.sac, cfg.device, threads)  # a process starts now, beside the envs
+        # a learner process starts now, beside the envs
+        learner = make_learner(cfg.learner, cfg.sac, cfg.device, threads, cfg.learner_lag)
         stack.callback(learner.close)
         processes = cfg.num_envs > 1 if cfg.env_processes is None else cfg.env_processes
         envs = make_envs(cfg, cfg.num_envs, processes=processes, autoreset=True)

@@ -17,14 +17,18 @@ def _agent() -> SACAgent:
     return SACAgent(7, 3, make_config("gpayn", hidden_sizes=(32, 32), batch_size=32), seed=0)
 
 
-def _train(kind: type, rounds: int = 12) -> tuple[SACAgent, torch.Tensor, dict]:
+def _round(i: int) -> list:
+    return [(make_batch(32, seed=i), None), (make_batch(32, seed=100 + i), None)]
+
+
+def _train(kind: type, rounds: int = 12, lag: int = 1) -> tuple[SACAgent, torch.Tensor, dict]:
     agent = _agent()
-    learner = kind()
+    learner = kind(lag=lag)
     learner.attach(agent)
     acted = []
     try:
         for i in range(rounds):
-            learner.submit([(make_batch(32, seed=i), None), (make_batch(32, seed=100 + i), None)])
+            learner.submit(_round(i))
             acted.append(parameters_to_vector(learner.acting_actor.parameters()).clone())
         learner.sync(full=True)
     finally:
@@ -32,10 +36,11 @@ def _train(kind: type, rounds: int = 12) -> tuple[SACAgent, torch.Tensor, dict]:
     return agent, torch.stack(acted), dict(learner.metrics)
 
 
-def test_process_learner_equals_thread_learner() -> None:
-    a, acted_a, metrics_a = _train(ThreadLearner)
-    b, acted_b, metrics_b = _train(ProcessLearner)
-    assert torch.equal(acted_a, acted_b)  # the acting copy lags by one round in both
+@pytest.mark.parametrize("lag", [1, 3])
+def test_process_learner_equals_thread_learner(lag: int) -> None:
+    a, acted_a, metrics_a = _train(ThreadLearner, lag=lag)
+    b, acted_b, metrics_b = _train(ProcessLearner, lag=lag)
+    assert torch.equal(acted_a, acted_b)  # the acting copy lags by the same rounds in both
     assert not torch.equal(acted_b[0], acted_b[-1])
     for x, y in zip(a.state_dict().items(), b.state_dict().items(), strict=True):
         if isinstance(x[1], dict):
@@ -67,3 +72,18 @@ def test_make_learner_picks_a_process_on_cpu_and_rejects_unknown_kinds() -> None
     assert make_learner(None, cfg, "cuda", threads=1).where == "thread"
     with pytest.raises(ValueError, match="thread or process"):
         make_learner("gpu", cfg, "cpu", threads=1)
+
+
+def test_acting_actor_is_the_actor_after_the_round_lag_rounds_back() -> None:
+    """With lag L, the actor that acts after submitting round k is the one right after round k - L (the initial one
+    for k < L): computed here by running the rounds one by one on a second agent."""
+    lag, rounds = 3, 8
+    reference = _agent()
+    after = [parameters_to_vector(reference.actor.parameters()).detach().clone()]  # after[j]: after j rounds
+    for i in range(rounds):
+        for batch, demo in _round(i):
+            reference.update(batch, demo)
+        after.append(parameters_to_vector(reference.actor.parameters()).detach().clone())
+    _, acted, _ = _train(ProcessLearner, rounds=rounds, lag=lag)
+    for k in range(rounds):
+        assert torch.equal(acted[k], after[max(k + 1 - lag, 0)]), k
