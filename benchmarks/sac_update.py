@@ -76,6 +76,7 @@ def compile_networks(agent: SACAgent) -> None:
     agent.critic_target.obs_features = torch.compile(agent.critic_target.obs_features, dynamic=False)
     agent.critic_target.q_from_features = torch.compile(agent.critic_target.q_from_features, dynamic=False)
 
+
 DIMS = {"paper": (2583, 15, [1024, 1024]), "cpu": (23, 15, [256, 256])}
 
 

@@ -34,6 +34,7 @@ from typing import Protocol
 
 import numpy as np
 import torch
+from torch import Tensor
 from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
 from gpayn_policies.agent import SACAgent
@@ -91,6 +92,15 @@ class _Ring:
         return len(self.in_flight) >= self.lag
 
 
+def _vector_backed_copy(actor: torch.nn.Module) -> tuple[torch.nn.Module, Tensor]:
+    """An ``acting_copy`` of ``actor`` whose parameters are views into one flat vector (returned with it), so that
+    copying a snapshot into the vector refreshes the copy in one call."""
+    copy_ = acting_copy(actor)
+    vector = parameters_to_vector(copy_.parameters()).detach().clone()
+    vector_to_parameters(vector, copy_.parameters())
+    return copy_, vector
+
+
 class ThreadLearner:
     """Runs update rounds of ``agent`` in one worker thread; ``acting_actor`` is the copy the envs are driven with."""
 
@@ -105,9 +115,7 @@ class ThreadLearner:
 
     def attach(self, agent: SACAgent) -> None:
         self.agent = agent
-        self.acting_actor = acting_copy(agent.actor)
-        self._acting_vector = parameters_to_vector(self.acting_actor.parameters()).detach().clone()
-        vector_to_parameters(self._acting_vector, self.acting_actor.parameters())
+        self.acting_actor, self._acting_vector = _vector_backed_copy(agent.actor)
         self._slots = [self._acting_vector.clone() for _ in range(self._ring.lag)]
 
     def _timed_round(self, batches: Round, slot: int) -> dict:
@@ -235,9 +243,7 @@ class ProcessLearner:
     def attach(self, agent: SACAgent) -> None:
         """Give the process ``agent``'s current state (after demonstrations, offline steps or a restore)."""
         self.agent = agent
-        self.acting_actor = acting_copy(agent.actor)
-        self._acting_vector = parameters_to_vector(self.acting_actor.parameters()).detach().clone()
-        vector_to_parameters(self._acting_vector, self.acting_actor.parameters())  # its parameters view this vector
+        self.acting_actor, self._acting_vector = _vector_backed_copy(agent.actor)
         # the slots the process writes each round's actor into (shared memory; read only once that round is done)
         self._slots = [self._acting_vector.clone().share_memory_() for _ in range(self._ring.lag)]
         spec = pickle.dumps((type(agent.method), agent.obs_dim, agent.action_dim, agent.cfg, _state_bytes(agent)))
