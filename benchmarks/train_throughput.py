@@ -47,12 +47,14 @@ def train_args(root: Path, out: Path, steps: int, eval_every: int, eval_episodes
             "--generator", "superquadric", *CPU_BUDGET]
 
 
-def run_ours(root: Path, out: Path, args: argparse.Namespace) -> tuple[dict, list[np.ndarray], float]:
+def run_ours(root: Path, out: Path, args: argparse.Namespace, fast_resets: bool = True
+             ) -> tuple[dict, list[np.ndarray], float]:
     from gpayn_policies.train import build_config
     from gpayn_policies.trainer import train
 
     cfg = build_config(train_args(root, out, args.steps, args.eval_every, args.eval_episodes) + OURS_ONLY)
     cfg.env_processes = True if args.env_processes else None
+    cfg.fast_resets = fast_resets and not args.no_fast_resets
     actions: list[np.ndarray] = []
     t0 = time.perf_counter()
     train(cfg, on_step=actions.append)
@@ -119,6 +121,9 @@ def main() -> None:
     ap.add_argument("--dataset-root", type=Path, default=REPO / "datasets/local/bench_sugar")
     ap.add_argument("--baseline", type=Path, default=None, help="worktree of an older commit to run side by side")
     ap.add_argument("--env-processes", action="store_true", help="step the training env in a worker process")
+    ap.add_argument("--no-fast-resets", action="store_true", help="train without prefetched/remembered resets")
+    ap.add_argument("--compare-fast-resets", action="store_true",
+                    help="also train without prefetched/remembered resets, right after, and print both")
     args = ap.parse_args()
     ensure_dataset(args.dataset_root, args.demo_episodes)
     base_root = None
@@ -131,11 +136,15 @@ def main() -> None:
         row, actions, wall = run_ours(args.dataset_root, Path(tmp) / "ours", args)
         rep = replay(actions, args)
         base = run_baseline(args.baseline, base_root, Path(tmp) / "base", args) if args.baseline else None
+        slow = run_ours(args.dataset_root, Path(tmp) / "slow", args, fast_resets=False) \
+            if args.compare_fast_resets else None
 
     t = {k.removeprefix("time_").removesuffix("_s"): v for k, v in row.items() if k.startswith("time_")}
     train_wall = row["wall_s"]
     where = "a worker process" if args.env_processes else "the learner's process"
-    print(f"G-PAYN CPU budget, {args.steps} env steps, the env in {where}, evaluation in 2 processes")
+    fast = "off" if args.no_fast_resets else "on (training resets prefetched, evaluation resets remembered)"
+    print(f"G-PAYN CPU budget, {args.steps} env steps, the env in {where}, evaluation in 2 processes, "
+          f"fast resets {fast}")
     print(f"ours: {row['steps_per_s']:.0f} env steps/s (the loop's own figure, earlier evaluations included), "
           f"{args.steps / (train_wall - t.get('eval', 0.0)):.0f} without any evaluation; {row['updates']} updates; "
           f"process wall {wall:.1f} s (incl. start-up)")
@@ -156,6 +165,12 @@ def main() -> None:
         brow, bwall = base
         print(f"baseline {args.baseline}: {brow['steps_per_s']:.0f} env steps/s (its loop's figure), process wall "
               f"{bwall:.1f} s; speed-up {row['steps_per_s'] / brow['steps_per_s']:.2f}x")
+    if slow is not None:
+        srow = slow[0]
+        st = srow.get("time_eval_s", 0.0)
+        print(f"without fast resets (same run after): {srow['steps_per_s']:.0f} env steps/s, "
+              f"{args.steps / (srow['wall_s'] - st):.0f} without evaluation, evaluation {st:.1f} s; fast resets "
+              f"speed-up {row['steps_per_s'] / srow['steps_per_s']:.2f}x, evaluation {t.get('eval', 0.0):.1f} s")
     print(f"ratio {(train_wall - t.get('eval', 0.0)) / rep['wall_s']:.2f}")
 
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from envs import constants as C
 from envs.config import EnvConfig
+from envs.episode_start import EpisodeStart
 from envs.errors import GpaynError
 from envs.grasping import GraspProposal, GraspScene, NoGraspFound, make_generator
 from envs.ik import ArmIK
@@ -250,8 +251,18 @@ class ICubGraspEnv(gym.Env):
 
     # --- gymnasium API ----------------------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        self.start_episode(self.episode_seed(seed))
+        return self.first_observation()
+
+    def episode_seed(self, seed: int | None) -> int | None:
+        """The seed the next episode starts from: ``seed``, or the constructor's seed on the first reset."""
         if seed is None and self._seed is not None:
             seed, self._seed = self._seed, None
+        return seed
+
+    def start_episode(self, seed: int | None) -> None:
+        """The costly part of ``reset`` (object pose, grasp generator, approach): it leaves the state that
+        ``episode_start`` captures, a function of ``seed`` (or, without one, of ``np_random``'s state) alone."""
         super().reset(seed=seed)
         self._no_grasp = False
         for attempt in range(1, self.config.max_reset_attempts + 1):
@@ -261,6 +272,9 @@ class ICubGraspEnv(gym.Env):
         else:
             self._give_up_reset(seed)
         self.steps = 0
+
+    def first_observation(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """The observation and info ``reset`` returns, from the state ``start_episode`` left."""
         touch = self.touch()
         p = self.proposal
         info = {
@@ -270,6 +284,14 @@ class ICubGraspEnv(gym.Env):
             "grasp_score": p.score, "grasp_time_s": p.elapsed_s, "grasp_found": not self._no_grasp,
         }
         return self._observation(touch, first=True), info
+
+    def episode_start(self) -> EpisodeStart:
+        """What ``start_episode`` left, to hand to another instance of the same env (reset prefetching)."""
+        return EpisodeStart.capture(self)
+
+    def restore_episode_start(self, start: EpisodeStart) -> None:
+        """Continue from a captured ``start_episode`` as if it had run here (bit for bit; tested)."""
+        start.restore(self)
 
     def _give_up_reset(self, seed: int | None) -> None:
         """No reachable grasp on any of ``max_reset_attempts`` object poses: rather than raise out of ``reset`` (which
@@ -354,6 +376,10 @@ class ICubGraspEnv(gym.Env):
             self._update_contacts()
             if ik_failed or self._unstable or self.object_pos[2] < C.MOVED_OBJECT_HEIGHT:
                 return False
+        # The derived quantities (sites, contacts, sensors) of the state the episode starts from, not of the last
+        # substep's start: the first observation then describes that state, and a restored state (mj_setState +
+        # mj_forward, ``EpisodeStart``) reproduces it exactly. mj_forward leaves the integration state as it is.
+        mujoco.mj_forward(m, d)
         return True
 
     def step(self, action: np.ndarray):

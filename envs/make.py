@@ -1,6 +1,7 @@
 """Env factories that pickle cheaply into vector-env worker processes (they import ``envs`` and gymnasium only).
 
-``make_env("gpayn/ICubGrasp-v0", **kwargs)`` builds the iCub grasping env; any other Gymnasium id with Box
+``make_env("gpayn/ICubGrasp-v0", **kwargs)`` builds the iCub grasping env (``prefetch_resets`` / ``memo_resets``:
+wrapped in ``envs.fast_resets.FastResets``); any other Gymnasium id with Box
 observation and action spaces is made with ``gymnasium.make`` and its actions rescaled from the policy box [-1, 1],
 so one training loop serves both (the SAC core is checked on Pendulum-v1 that way).
 """
@@ -18,7 +19,13 @@ def make_env(env_id: str, **kwargs: object) -> gym.Env:
     from envs import ENV_ID, ICubGraspEnv
 
     if env_id == ENV_ID:
-        return ICubGraspEnv(**kwargs)  # type: ignore[arg-type]
+        prefetch, memo = bool(kwargs.pop("prefetch_resets", False)), bool(kwargs.pop("memo_resets", False))
+        env = ICubGraspEnv(**kwargs)  # type: ignore[arg-type]
+        if prefetch or memo:
+            from envs.fast_resets import FastResets
+
+            return FastResets(env, kwargs, prefetch=prefetch, memo=memo)
+        return env
     env = gym.make(env_id, **kwargs)
     if not isinstance(env.observation_space, gym.spaces.Box) or not isinstance(env.action_space, gym.spaces.Box):
         raise ValueError(f"{env_id} needs Box observation and action spaces, got {type(env.observation_space).__name__}"

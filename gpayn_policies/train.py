@@ -75,6 +75,9 @@ def build_config(argv: list[str] | None):  # noqa: ANN201
     ap.add_argument("--resume", action="store_true", help="continue the run in --output from its last checkpoint")
     ap.add_argument("--no-rotation", action="store_true",
                     help="12-D action without wrist rotation (fixed at 0, as in every demo); not the paper's")
+    ap.add_argument("--no-fast-resets", action="store_true",
+                    help="compute every reset when asked (default: the next training reset is prefetched in a helper "
+                    "process and evaluation resets are remembered; the episodes are identical)")
     ap.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
     a = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO if a.verbose else logging.WARNING,
@@ -95,6 +98,8 @@ def build_config(argv: list[str] | None):  # noqa: ANN201
     data["resume"] = a.resume
     if a.no_rotation:
         data["rotation"] = False
+    if a.no_fast_resets:
+        data["fast_resets"] = False
     return TrainConfig.from_dict(data)
 
 

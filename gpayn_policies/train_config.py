@@ -70,6 +70,10 @@ class TrainConfig:
     "none", "final" (the last evaluation) or "all" (every one; rendering costs ~0.15 s per frame on a CPU)."""
     eval_envs: int = 2
     """Evaluation episodes run in this many parallel env processes (1: in the training process)."""
+    fast_resets: bool = True
+    """Grasping env: a helper process computes the next training reset while an episode runs (one training env in
+    this process only), and the evaluation envs remember the resets of their fixed seeds (``envs.fast_resets``;
+    episodes are bit-identical either way). False: every reset is computed when it is asked for."""
     threads: int | None = None
     """Torch intra-op threads of the learner; None picks 1 (env work runs in its own processes; see ``threads.py``)."""
     budget: Budget = "paper"

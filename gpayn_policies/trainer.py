@@ -67,7 +67,12 @@ def env_kwargs(cfg: TrainConfig, render: bool = False) -> dict:
 
 def make_envs(cfg: TrainConfig, n: int, *, processes: bool, autoreset: bool, render: bool = False
               ) -> gym.vector.VectorEnv:
-    return vector_env(cfg.env, n, processes=processes, autoreset=autoreset, **env_kwargs(cfg, render))
+    """Training envs (``autoreset``) prefetch their resets when they step in this process (a vector env's worker
+    processes are daemons and cannot start the helper); evaluation envs remember their seeds' resets."""
+    kwargs = env_kwargs(cfg, render)
+    if kwargs and cfg.fast_resets:
+        kwargs["prefetch_resets" if autoreset else "memo_resets"] = not processes or not autoreset
+    return vector_env(cfg.env, n, processes=processes, autoreset=autoreset, **kwargs)
 
 
 def policy_observation(cfg: TrainConfig, clip: object | None) -> PolicyObservation:
@@ -155,6 +160,14 @@ def _causes(outcomes: list[dict]) -> str:
 def _final_flags(infos: dict, key: str, n: int, default: object) -> np.ndarray:
     final = infos.get("final_info", {})
     return np.asarray(final.get(key, np.full(n, default)))
+
+
+def _reset_counts(envs: gym.vector.VectorEnv) -> dict[str, int]:
+    """Training resets prefetched by the helper process vs computed in the loop (``envs.fast_resets``)."""
+    counts: Counter = Counter()
+    for env in getattr(envs, "envs", ()):
+        counts.update(getattr(env, "stats", {}))
+    return {f"resets_{k}": v for k, v in sorted(counts.items())}
 
 
 def _episode_seeds(cfg: TrainConfig, step: int) -> list[int]:
@@ -291,6 +304,7 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
                            "ik_fallback_rate": ik_fallbacks / max(run.step - steps0, 1),
                            "wall_s": time.perf_counter() - t0, "alpha": run.agent.alpha,
                            **{f"time_{k}_s": v for k, v in timing.items()}, "time_learner_busy_s": learner.busy_s,
+                           **_reset_counts(envs),
                            **{k: float(v) for k, v in dict(metrics).items()}}
                     run.record(row, _title(cfg))
                     bar.write(f"step {run.step}: eval success {ev.success_rate:.2f} [{ev.ci_low:.2f}, {ev.ci_high:.2f}]"
