@@ -166,3 +166,25 @@ def test_warm_start_drops_the_last_frame_of_a_diverged_episode(demos: Path, tmp_
     torch.testing.assert_close(dropped.obs[n0 - 1:], full.obs[n0:])
 
 
+
+
+def test_fast_resets_change_nothing_but_where_resets_run(demos: Path, tmp_path: Path) -> None:
+    """The prefetching helper and the evaluation memo (default) against computing every reset: same weights, same
+    metrics; the fast run's metrics count the resets the helper prefetched."""
+    def args(out: Path) -> list[str]:
+        return ["--method", "gpayn", "--dataset", "local/sugar", "--dataset-root", str(demos), "--steps", "60",
+                "--eval-every", "30", "--output", str(out), "--train-freq", "3", "--learner", "thread", *TINY,
+                "--max-episode-steps", "12", "--eval-episodes", "2"]
+
+    assert train_main(args(tmp_path / "fast")) == 0
+    assert train_main([*args(tmp_path / "plain"), "--no-fast-resets"]) == 0
+    a, _ = from_pretrained(tmp_path / "fast")
+    b, _ = from_pretrained(tmp_path / "plain")
+    for (k, x), y in zip(a.actor.state_dict().items(), b.actor.state_dict().values(), strict=True):
+        assert torch.equal(x, y), k
+    rows = [[json.loads(x) for x in (tmp_path / r / "metrics.jsonl").read_text().splitlines()]
+            for r in ("fast", "plain")]
+    keys = ("step", "updates", "success_rate", "eval_return", "train_episodes", "critic_loss")
+    assert [[r[k] for k in keys] for r in rows[0]] == [[r[k] for k in keys] for r in rows[1]]
+    assert rows[0][-1]["train_episodes"] >= 4 and rows[0][-1]["resets_prefetched"] >= 2
+    assert "resets_prefetched" not in rows[1][-1]
