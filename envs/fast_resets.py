@@ -52,8 +52,12 @@ def _serve(conn: Any, kwargs: dict) -> None:
     env = ICubGraspEnv(**kwargs)
     try:
         while (request := conn.recv()) is not None:
-            conn.send(_compute(env, None, request))
-    except (EOFError, KeyboardInterrupt):
+            try:
+                answer = _compute(env, None, request)
+            except Exception as exc:  # noqa: BLE001 - reported to the env, which then computes the reset itself
+                answer = f"{type(exc).__name__}: {exc}"
+            conn.send(answer)
+    except (EOFError, OSError, KeyboardInterrupt):  # the env closed its end (or its process ended)
         pass
     finally:
         env.close()
@@ -94,8 +98,12 @@ class FastResets(gym.Wrapper):
             else:
                 core.start_episode(seed)
         if self._conn is not None:  # the next seedless reset starts from the state this one left
-            self._pending = _rng_state(core)
-            self._conn.send(self._pending)
+            try:
+                self._conn.send(_rng_state(core))
+                self._pending = _rng_state(core)
+            except OSError:
+                log.warning("the reset helper process ended; resets are computed here from now on")
+                self._stop_helper()
         return core.first_observation()
 
     def _take(self, seed: int | None, rng_state: dict | None) -> EpisodeStart | None:
@@ -105,22 +113,34 @@ class FastResets(gym.Wrapper):
         if self._pending is None:
             return None
         pending, self._pending = self._pending, None
-        start = self._conn.recv()  # always drained, so requests and answers stay paired
+        try:
+            start = self._conn.recv()  # always drained, so requests and answers stay paired
+        except (EOFError, OSError):
+            log.warning("the reset helper process ended; resets are computed here from now on")
+            self._stop_helper()
+            return None
+        if isinstance(start, str):
+            log.warning("the reset helper process failed (%s); this reset is computed here", start)
+            return None
         if seed is None and rng_state == pending:
             self.stats["prefetched"] += 1
             return start
         return None
 
     def close(self) -> None:
-        if self._conn is not None:
-            with contextlib.suppress(OSError, BrokenPipeError):
-                self._conn.send(None)
-            self._proc.join(timeout=5)
-            if self._proc.is_alive():
-                self._proc.terminate()
-            self._conn.close()
-            self._conn = self._proc = None
+        self._stop_helper()
         super().close()
+
+    def _stop_helper(self) -> None:
+        if self._conn is None:
+            return
+        with contextlib.suppress(OSError):
+            self._conn.send(None)
+        self._proc.join(timeout=5)
+        if self._proc.is_alive():
+            self._proc.terminate()
+        self._conn.close()
+        self._conn = self._proc = self._pending = None
 
 
 @contextlib.contextmanager

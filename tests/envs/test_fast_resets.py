@@ -81,3 +81,19 @@ def test_remembered_resets_replay_their_seed():
 @pytest.mark.parametrize("flag", ["prefetch_resets", "memo_resets"])
 def test_plain_env_without_the_flags(flag):
     assert isinstance(make_env("gpayn/ICubGrasp-v0", **{flag: False}), ICubGraspEnv)
+
+
+def test_a_dead_helper_only_costs_speed(caplog):
+    """The helper process killed between two resets: a warning, and the resets are computed here, unchanged."""
+    plain = ICubGraspEnv(**KW)
+    fast = make_env("gpayn/ICubGrasp-v0", prefetch_resets=True, **KW)
+    try:
+        assert _same(plain.reset(seed=5)[0], fast.reset(seed=5)[0])
+        fast._proc.kill()
+        fast._proc.join()
+        for _ in range(2):
+            assert _same(plain.reset()[0], fast.reset()[0])
+        assert "reset helper process ended" in caplog.text and fast._proc is None
+        assert fast.stats == {"computed": 3}
+    finally:
+        fast.close()
