@@ -76,14 +76,20 @@ class FastResets(gym.Wrapper):
         self._pending: dict | None = None  # the rng state the helper is computing a reset from
         self._conn = self._proc = None
         self.stats: Counter = Counter()
-        if prefetch:
-            kwargs = {**env_kwargs, "encode_clip": False, "render_mode": None, "include_images": False, "seed": None}
-            ctx = mp.get_context("spawn")
-            self._conn, child = ctx.Pipe()
-            with _single_threaded():
-                self._proc = ctx.Process(target=_serve, args=(child, kwargs), daemon=True, name="gpayn-reset-prefetch")
-                self._proc.start()
-            child.close()
+        # The helper starts at the first seedless reset (the first auto-reset): a run whose episodes never end, or
+        # whose resets are all seeded (evaluation), never pays for its start-up (~3 s of CPU).
+        self._helper_kwargs = {**env_kwargs, "encode_clip": False, "render_mode": None, "include_images": False,
+                               "seed": None} if prefetch else None
+
+    def _start_helper(self) -> None:
+        ctx = mp.get_context("spawn")
+        self._conn, child = ctx.Pipe()
+        with _single_threaded():
+            self._proc = ctx.Process(target=_serve, args=(child, self._helper_kwargs), daemon=True,
+                                     name="gpayn-reset-prefetch")
+            self._proc.start()
+        child.close()
+        self._helper_kwargs = None  # started once; if it dies, resets are computed here
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         core = self.env.unwrapped
@@ -97,6 +103,8 @@ class FastResets(gym.Wrapper):
                 self._memo[seed] = start = _compute(core, seed, None)
             else:
                 core.start_episode(seed)
+        if seed is None and self._helper_kwargs is not None:
+            self._start_helper()
         if self._conn is not None:  # the next seedless reset starts from the state this one left
             try:
                 self._conn.send(_rng_state(core))

@@ -49,7 +49,8 @@ def test_prefetched_resets_equal_computed_ones():
     fast = make_env("gpayn/ICubGrasp-v0", prefetch_resets=True, **KW)
     assert isinstance(fast, FastResets)
     try:
-        seeds = [3, None, None, 8, None]  # a seeded reset discards the helper's answer and is computed here
+        # the helper starts at the first seedless reset; a seeded one discards its answer and is computed here
+        seeds = [3, None, None, None, 8, None]
         for i, seed in enumerate(seeds):
             obs_p, info_p = plain.reset(seed=seed)
             obs_f, info_f = fast.reset(seed=seed)
@@ -57,7 +58,7 @@ def test_prefetched_resets_equal_computed_ones():
             assert info_p["grasp_position"].tolist() == info_f["grasp_position"].tolist()
             rng_p, rng_f = np.random.default_rng(i), np.random.default_rng(i)
             assert _same_episode(_episode(plain, rng_p, 30), _episode(fast, rng_f, 30)), f"episode {i}"
-        assert fast.stats == {"computed": 2, "prefetched": 3}
+        assert fast.stats == {"computed": 3, "prefetched": 3}
         # the IK counters include the resets the helper ran
         assert fast.unwrapped.ik.stats.resets == plain.ik.stats.resets
     finally:
@@ -89,11 +90,13 @@ def test_a_dead_helper_only_costs_speed(caplog):
     fast = make_env("gpayn/ICubGrasp-v0", prefetch_resets=True, **KW)
     try:
         assert _same(plain.reset(seed=5)[0], fast.reset(seed=5)[0])
+        assert fast._proc is None  # not started before the first seedless reset
+        assert _same(plain.reset()[0], fast.reset()[0])
         fast._proc.kill()
         fast._proc.join()
         for _ in range(2):
             assert _same(plain.reset()[0], fast.reset()[0])
         assert "reset helper process ended" in caplog.text and fast._proc is None
-        assert fast.stats == {"computed": 3}
+        assert fast.stats == {"computed": 4}
     finally:
         fast.close()
