@@ -41,10 +41,10 @@ def ensure_dataset(root: Path, episodes: int, code: Path = REPO) -> None:
     subprocess.run(cmd, check=True, cwd=code, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
-def train_args(root: Path, out: Path, steps: int, eval_every: int, eval_episodes: int) -> list[str]:
+def train_args(root: Path, out: Path, steps: int, eval_every: int, eval_episodes: int, cap: int = 1000) -> list[str]:
     return ["--method", "gpayn", "--dataset", "local/bench_sugar", "--dataset-root", str(root), "--steps", str(steps),
             "--eval-every", str(eval_every), "--eval-episodes", str(eval_episodes), "--output", str(out),
-            "--generator", "superquadric", *CPU_BUDGET]
+            "--generator", "superquadric", *CPU_BUDGET, "--max-episode-steps", str(cap)]
 
 
 def run_ours(root: Path, out: Path, args: argparse.Namespace, fast_resets: bool = True
@@ -52,7 +52,8 @@ def run_ours(root: Path, out: Path, args: argparse.Namespace, fast_resets: bool 
     from gpayn_policies.train import build_config
     from gpayn_policies.trainer import train
 
-    cfg = build_config(train_args(root, out, args.steps, args.eval_every, args.eval_episodes) + OURS_ONLY)
+    argv = train_args(root, out, args.steps, args.eval_every, args.eval_episodes, args.episode_cap)
+    cfg = build_config(argv + OURS_ONLY)
     cfg.env_processes = True if args.env_processes else None
     cfg.fast_resets = fast_resets and not args.no_fast_resets
     actions: list[np.ndarray] = []
@@ -68,7 +69,7 @@ def replay(actions: list[np.ndarray], args: argparse.Namespace, seed: int = 0) -
     from envs import ICubGraspEnv
 
     env = ICubGraspEnv(object="004_sugar_box", grasp_generator="superquadric", obs_mode="state",
-                       max_episode_steps=1000)
+                       max_episode_steps=args.episode_cap)
     ik = env.ik
     stats = getattr(ik, "stats", None)
     if stats is not None and hasattr(ik, "reset_stats"):
@@ -105,7 +106,7 @@ def run_baseline(path: Path, root: Path, out: Path, args: argparse.Namespace) ->
     env = {**os.environ, "OMP_NUM_THREADS": "1"}  # its best documented setting (torch's default threads: ~10x worse)
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "gpayn_policies.train",
-                    *train_args(root, out, args.steps, args.eval_every, args.eval_episodes)],
+                    *train_args(root, out, args.steps, args.eval_every, args.eval_episodes, args.episode_cap)],
                    cwd=path, env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     wall = time.perf_counter() - t0
     rows = [json.loads(x) for x in (out / "metrics.jsonl").read_text().splitlines()]
@@ -121,6 +122,8 @@ def main() -> None:
     ap.add_argument("--dataset-root", type=Path, default=REPO / "datasets/local/bench_sugar")
     ap.add_argument("--baseline", type=Path, default=None, help="worktree of an older commit to run side by side")
     ap.add_argument("--env-processes", action="store_true", help="step the training env in a worker process")
+    ap.add_argument("--episode-cap", type=int, default=1000,
+                    help="episode cap (1000: the CPU budget's; ~100 gives a trained policy's reset rate)")
     ap.add_argument("--no-fast-resets", action="store_true", help="train without prefetched/remembered resets")
     ap.add_argument("--compare-fast-resets", action="store_true",
                     help="also train without prefetched/remembered resets, right after, and print both")
