@@ -28,7 +28,7 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 CPU_BUDGET = ["--obs", "state", "--hidden", "256,256", "--batch-size", "256", "--buffer-size", "200000",
-              "--max-episode-steps", "1000", "--budget", "cpu"]
+              "--budget", "cpu"]  # + the episode cap, 1000 unless --episode-cap
 OURS_ONLY = ["--precision", "auto"]  # the CPU budget's setting (configs/experiments); the old CLI has no such flag
 
 

@@ -24,10 +24,9 @@ from typing import Any
 import gymnasium as gym
 
 from envs.episode_start import EpisodeStart, stats_delta
+from envs.make import SINGLE_THREAD_VARS
 
 log = logging.getLogger(__name__)
-
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def _rng_state(env: gym.Env) -> dict:
@@ -106,9 +105,10 @@ class FastResets(gym.Wrapper):
         if seed is None and self._helper_kwargs is not None:
             self._start_helper()
         if self._conn is not None:  # the next seedless reset starts from the state this one left
+            state = _rng_state(core)
             try:
-                self._conn.send(_rng_state(core))
-                self._pending = _rng_state(core)
+                self._conn.send(state)
+                self._pending = state
             except OSError:
                 log.warning("the reset helper process ended; resets are computed here from now on")
                 self._stop_helper()
@@ -154,8 +154,8 @@ class FastResets(gym.Wrapper):
 @contextlib.contextmanager
 def _single_threaded():
     """One BLAS/OpenMP thread in the helper (set before it imports numpy), so it takes at most one core."""
-    saved = {k: os.environ.get(k) for k in _THREAD_VARS}
-    os.environ.update(dict.fromkeys(_THREAD_VARS, "1"))
+    saved = {k: os.environ.get(k) for k in SINGLE_THREAD_VARS}
+    os.environ.update(dict.fromkeys(SINGLE_THREAD_VARS, "1"))
     try:
         yield
     finally:

@@ -14,6 +14,9 @@ from collections.abc import Callable
 import gymnasium as gym
 import numpy as np
 
+SINGLE_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+"""BLAS/OpenMP thread variables a spawned env process reads at start-up (set to 1: one core per env process)."""
+
 
 def make_env(env_id: str, **kwargs: object) -> gym.Env:
     from envs import ENV_ID, ICubGraspEnv

@@ -14,13 +14,13 @@ import os
 
 import torch
 
-_WORKER_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+from envs.make import SINGLE_THREAD_VARS
 
 
 def configure_threads(threads: int | None = None) -> int:
     """Set the learner's torch threads (default 1) and single-threaded BLAS for env workers; returns the count."""
     n = 1 if threads is None else int(threads)
-    for var in _WORKER_VARS:  # read by the spawned env processes at start-up; a user's explicit value is kept
+    for var in SINGLE_THREAD_VARS:  # read by the spawned env processes at start-up; a user's explicit value is kept
         os.environ.setdefault(var, "1")
     torch.set_num_threads(n)
     with contextlib.suppress(RuntimeError):  # already set, or parallel work already started in this process

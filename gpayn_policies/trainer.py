@@ -71,7 +71,10 @@ def make_envs(cfg: TrainConfig, n: int, *, processes: bool, autoreset: bool, ren
     processes are daemons and cannot start the helper); evaluation envs remember their seeds' resets."""
     kwargs = env_kwargs(cfg, render)
     if kwargs and cfg.fast_resets:
-        kwargs["prefetch_resets" if autoreset else "memo_resets"] = not processes or not autoreset
+        if autoreset:
+            kwargs["prefetch_resets"] = not processes
+        else:
+            kwargs["memo_resets"] = True
     return vector_env(cfg.env, n, processes=processes, autoreset=autoreset, **kwargs)
 
 
