@@ -191,8 +191,9 @@ def _html(title: str, cmdline: str, table: str, png: Path, note: str) -> str:
 
 
 def write_grid_report(out: Path, pairs: list[tuple[str, str]], results: dict[str, dict], budget: str, cmdline: str,
-                      wall_s: float, failed: dict[str, str]) -> None:
-    """The grid's ``results.json`` (per-pair results under "<object>__<generator>"), ``grid.png``, ``grid.md/html``."""
+                      wall_s: float, failed: dict[str, str], note: str | None = None) -> None:
+    """The grid's ``results.json`` (per-pair results under "<object>__<generator>"), ``grid.png``, ``grid.md/html``;
+    ``note`` replaces the line on wall-clock time and failed runs (e.g. for a merged grid)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -211,9 +212,13 @@ def write_grid_report(out: Path, pairs: list[tuple[str, str]], results: dict[str
             if key in results:
                 comparison(results[key], None, f"{o} / {g}", ax=axes[i][j])
             else:
-                axes[i][j].axis("off")
-    fig.suptitle(f"success rate vs env steps, {budget} budget (mean across seeds, 95 % band)")
-    fig.tight_layout()
+                axes[i][j].set(xticks=[], yticks=[])
+                axes[i][j].set_title(f"{o} / {g}", fontsize=10)
+                axes[i][j].text(0.5, 0.5, "no results yet", ha="center", va="center", color="0.4",
+                                transform=axes[i][j].transAxes)
+    height = 3.8 * len(objs)
+    fig.suptitle(f"success rate vs env steps, {budget} budget (mean across seeds, 95 % band)", y=1 - 0.15 / height)
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.45 / height))  # keep the title clear of the first row's panel titles
     fig.savefig(out / "grid.png", dpi=90)
     plt.close(fig)
     lines = [f"| pair | method | seeds | final success | mean of last {LAST_K} | steps to reach demo success, per "
@@ -233,7 +238,7 @@ def write_grid_report(out: Path, pairs: list[tuple[str, str]], results: dict[str
         lines.append(f"| {key} | demo pipeline | | {r['demo_success']:.2f} | | | "
                      f"{'-' if dl is None else f'{dl:.0f}'} |")
     table = "\n".join(lines)
-    note = f"{len(results)} pairs; wall-clock {wall_s / 60:.1f} min; failed runs: {failed or 'none'}"
+    note = note or f"{len(results)} pairs; wall-clock {wall_s / 60:.1f} min; failed runs: {failed or 'none'}"
     (out / "grid.md").write_text(f"# Grid — {budget} budget\n\n`{cmdline}`\n\n{note}\n\n{table}\n\n"
                                  "![grid](grid.png)\n")
     (out / "grid.html").write_text(_html(f"Grid — {budget} budget", cmdline, table, out / "grid.png", note))

@@ -9,7 +9,8 @@ import pytest
 
 CLIS = ["gpayn_data.collect", "gpayn_data.enrich", "gpayn_data.hub", "gpayn_data.render", "gpayn_data.inspect",
         "gpayn_data.visualize", "gpayn_data.migrate", "gpayn_data.edit", "gpayn_policies.train",
-        "gpayn_policies.evaluate", "gpayn_policies.experiment", "gpayn_policies.diagnose", "envs.grasp_demo"]
+        "gpayn_policies.evaluate", "gpayn_policies.experiment", "gpayn_policies.grid_merge", "gpayn_policies.diagnose",
+        "envs.grasp_demo"]
 
 
 class _Captured(Exception):
