@@ -132,9 +132,14 @@ def _seeds(text: str) -> list[int]:
     return seeds
 
 
+def configured_pairs() -> list[tuple[str, str]]:
+    """Every (object, generator) pair with a config in ``configs/experiments/``, sorted."""
+    return sorted(tuple(p.stem.split("__")) for p in CONFIG_DIR.glob("*.yaml"))
+
+
 def _pairs(objects: str, generators: str) -> list[tuple[str, str]]:
     """The (object, generator) pairs asked for: ``all`` or comma-separated lists, each with a config."""
-    have = sorted(tuple(p.stem.split("__")) for p in CONFIG_DIR.glob("*.yaml"))
+    have = configured_pairs()
     objs = sorted({o for o, _ in have}) if objects == "all" else [x for x in objects.split(",") if x]
     gens = sorted({g for _, g in have}) if generators == "all" else [x for x in generators.split(",") if x]
     missing = [f"{o}__{g}" for o in objs for g in gens if (o, g) not in have]

@@ -29,13 +29,12 @@ def pair_key(folder: Path, objects: set[str], generators: set[str]) -> str:
     return f"{parts[0]}__{parts[1]}"
 
 
-def load_pairs(specs: list[str], methods: list[str] | None = None) -> tuple[dict[str, dict], dict[str, Path], str]:
+def load_pairs(specs: list[str], configured: list[tuple[str, str]], methods: list[str] | None = None,
+               ) -> tuple[dict[str, dict], dict[str, Path], str]:
     """Each ``FOLDER`` or ``KEY=FOLDER``'s results (restricted to ``methods`` when given), its source folder, and the
-    budget they share; refuses a missing file, a pair given twice, mixed budgets or a missing method."""
-    from gpayn_policies.experiment import CONFIG_DIR
-
-    stems = [p.stem.split("__") for p in CONFIG_DIR.glob("*.yaml")]
-    objects, generators = {s[0] for s in stems}, {s[1] for s in stems}
+    budget they share; refuses a missing file, a pair given twice, mixed budgets or a missing method. Folder names
+    are read against the ``configured`` pairs' objects and generators."""
+    objects, generators = {o for o, _ in configured}, {g for _, g in configured}
     results, sources = {}, {}
     for spec in specs:
         key, sep, path = spec.partition("=")
@@ -70,16 +69,16 @@ def main(argv: list[str] | None = None) -> int:
                     help="comma-separated methods to show (default: each pair's own); every pair must have them")
     ap.add_argument("--force", action="store_true", help="overwrite an existing grid report in --out")
     a = ap.parse_args(argv)
+    from gpayn_policies.experiment import configured_pairs, write_grid_report
+
     methods = [m for m in a.methods.split(",") if m] if a.methods else None
-    results, sources, budget = load_pairs(a.pairs, methods)
+    # the figure lays out every configured pair (Fig. 5's 5 x 2), so a partial grid shows what is still missing
+    pairs = configured_pairs()
+    results, sources, budget = load_pairs(a.pairs, pairs, methods)
     existing = [n for n in OUTPUTS if (a.out / n).exists()]
     if existing and not a.force:
         raise GpaynError(f"{a.out} already holds {', '.join(existing)}; pass --force to overwrite")
     a.out.mkdir(parents=True, exist_ok=True)
-    from gpayn_policies.experiment import CONFIG_DIR, write_grid_report
-
-    # the figure lays out every configured pair (Fig. 5's 5 x 2), so a partial grid shows what is still missing
-    pairs = sorted(tuple(p.stem.split("__")[:2]) for p in CONFIG_DIR.glob("*.yaml"))
     missing = [f"{o}__{g}" for o, g in pairs if f"{o}__{g}" not in results]
     cmdline = "python -m gpayn_policies.grid_merge " + " ".join(argv if argv is not None else sys.argv[1:])
     write_grid_report(a.out, pairs, results, budget, cmdline, wall_s=0.0, failed={},
