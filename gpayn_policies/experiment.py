@@ -186,13 +186,19 @@ def write_pair_report(folder: Path, obj: str, generator: str, labels: list[str],
     return results
 
 
-def _html(title: str, cmdline: str, table: str, png: Path, note: str) -> str:
-    data = base64.b64encode(png.read_bytes()).decode()
+def _html_table(table: str) -> str:
     rows = "".join(f"<tr>{''.join(f'<td>{c.strip()}</td>' for c in r.strip('|').split('|'))}</tr>"
                    for r in table.splitlines() if r.startswith("|") and not r.startswith("|---"))
+    return f"<table border='1'>{rows}</table>"
+
+
+def _html(title: str, cmdline: str, table: str, png: Path, note: str, extra: tuple[str, str] | None = None) -> str:
+    """A self-contained page: the table, the figure inlined, then ``extra`` (a heading and a markdown table)."""
+    data = base64.b64encode(png.read_bytes()).decode()
+    more = f"<h2>{extra[0]}</h2>{_html_table(extra[1])}" if extra else ""
     return (f"<html><head><meta charset='utf-8'><title>{title}</title></head><body><h1>{title}</h1>"
-            f"<p><code>{cmdline}</code></p><p>{note}</p><table border='1'>{rows}</table>"
-            f"<img src='data:image/png;base64,{data}'/></body></html>")
+            f"<p><code>{cmdline}</code></p><p>{note}</p>{_html_table(table)}"
+            f"<img src='data:image/png;base64,{data}'/>{more}</body></html>")
 
 
 def write_grid_report(out: Path, pairs: list[tuple[str, str]], results: dict[str, dict], budget: str, cmdline: str,
@@ -205,7 +211,7 @@ def write_grid_report(out: Path, pairs: list[tuple[str, str]], results: dict[str
     import matplotlib.pyplot as plt
 
     from gpayn_policies.plots import comparison
-    from gpayn_policies.results import LAST_K
+    from gpayn_policies.results import LAST_K, format_ci, pooled_comparison, pooled_table
 
     (out / "results.json").write_text(json.dumps(results, indent=1))
     objs = sorted({o for o, _ in pairs})
@@ -234,20 +240,25 @@ def write_grid_report(out: Path, pairs: list[tuple[str, str]], results: dict[str
             if not s["seeds"]:
                 lines.append(f"| {key} | {name} | 0 | | | | |")
                 continue
-            lo, hi = s["final_success_ci95"]
             reach = ", ".join("never" if x is None else str(x) for x in s["steps_to_demo_success"])
             length = "-" if s["mean_length_success_last"] is None else f"{s['mean_length_success_last']:.0f}"
-            lines.append(f"| {key} | {name} | {s['seeds']} | {s['final_success_mean']:.2f} [{lo:.2f}, {hi:.2f}] | "
-                         f"{s[f'last{LAST_K}_success_mean']:.2f} | {reach} | {length} |")
+            lines.append(f"| {key} | {name} | {s['seeds']} | {format_ci(s, 'final_success')} | "
+                         f"{format_ci(s, f'last{LAST_K}_success')} | {reach} | {length} |")
         dl = r.get("demo_mean_length")
         lines.append(f"| {key} | demo pipeline | | {r['demo_success']:.2f} | | | "
                      f"{'-' if dl is None else f'{dl:.0f}'} |")
     table = "\n".join(lines)
+    pooled = pooled_comparison(results)
+    extra = ("Pooled over the grid's runs", pooled_table(pooled)) if pooled else None
     note = note or f"{len(results)} pairs; wall-clock {wall_s / 60:.1f} min; failed runs: {failed or 'none'}"
-    (out / "grid.md").write_text(f"# Grid — {budget} budget\n\n`{cmdline}`\n\n{note}\n\n{table}\n\n"
-                                 "![grid](grid.png)\n")
-    (out / "grid.html").write_text(_html(f"Grid — {budget} budget", cmdline, table, out / "grid.png", note))
+    md = f"# Grid — {budget} budget\n\n`{cmdline}`\n\n{note}\n\n{table}\n\n![grid](grid.png)\n"
+    if extra:
+        md += f"\n## {extra[0]}\n\n{extra[1]}\n"
+    (out / "grid.md").write_text(md)
+    (out / "grid.html").write_text(_html(f"Grid — {budget} budget", cmdline, table, out / "grid.png", note, extra))
     print(table)
+    if extra:
+        print(pooled_table(pooled))
 
 
 @cli_main()

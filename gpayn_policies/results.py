@@ -86,7 +86,8 @@ def build_results(histories: dict[str, dict[int, list[dict]]], demo_success: flo
             "methods": methods}
 
 
-def _ci(summary: dict, key: str) -> str:
+def format_ci(summary: dict, key: str) -> str:
+    """``mean [lo, hi]`` of a summary entry; the mean alone for one seed."""
     lo, hi = summary[f"{key}_ci95"]
     return f"{summary[f'{key}_mean']:.2f} [{lo:.2f}, {hi:.2f}]" if summary["seeds"] > 1 else \
         f"{summary[f'{key}_mean']:.2f}"
@@ -107,8 +108,61 @@ def results_table(results: dict) -> str:
             continue
         reach = ", ".join("never" if r is None else str(r) for r in s["steps_to_demo_success"])
         length = "-" if s["mean_length_success_last"] is None else f"{s['mean_length_success_last']:.0f}"
-        lines.append(f"| {name} | {s['seeds']} | {_ci(s, 'final_success')} | {_ci(s, f'last{LAST_K}_success')} | "
-                     f"{s['best_success_mean']:.2f} | {reach} | {length} | {s['env_steps']} |")
+        lines.append(f"| {name} | {s['seeds']} | {format_ci(s, 'final_success')} | "
+                     f"{format_ci(s, f'last{LAST_K}_success')} | {s['best_success_mean']:.2f} | {reach} | {length} | "
+                     f"{s['env_steps']} |")
     dl = results.get("demo_mean_length")
     lines.append(f"| demo pipeline | | {demo:.2f} | | | | {'-' if dl is None else f'{dl:.0f}'} | |")
+    return "\n".join(lines)
+
+
+def pooled_comparison(grid: dict[str, dict]) -> dict[str, dict]:
+    """Each method's last-``LAST_K`` means pooled over every run of the grid, and its difference from the first
+    method's (Welch t): one seed-noisy pair cannot separate two methods, the grid can.
+
+    Runs are pooled as if exchangeable across pairs (pairs weigh by their seed counts); ``pairs_above`` counts the
+    pairs where the reference method's mean is higher, a check that does not pool.
+    """
+    from scipy import stats
+
+    per_method: dict[str, dict[str, float]] = {}  # method -> pair -> mean over seeds; runs kept below
+    runs: dict[str, list[float]] = {}
+    for key, r in grid.items():
+        for name, m in r["methods"].items():
+            vals = [float(np.mean(c["success"][-LAST_K:])) for c in m["seeds"].values() if c["success"]]
+            if vals:
+                runs.setdefault(name, []).extend(vals)
+                per_method.setdefault(name, {})[key] = float(np.mean(vals))
+    if not runs:
+        return {}
+    ref = next(iter(runs))
+    out = {}
+    for name, vals in runs.items():
+        entry = {"runs": len(vals), "pairs": len(per_method[name]), f"last{LAST_K}_mean": float(np.mean(vals)),
+                 f"last{LAST_K}_ci95": _rate_interval(vals)}
+        shared = sorted(set(per_method[name]) & set(per_method[ref]))
+        if name != ref and len(vals) > 1 and len(runs[ref]) > 1:
+            t = stats.ttest_ind(runs[ref], vals, equal_var=False)
+            ci = t.confidence_interval(0.95)
+            entry.update(reference=ref, difference=float(np.mean(runs[ref]) - np.mean(vals)),
+                         difference_ci95=(float(ci.low), float(ci.high)), welch_p=float(t.pvalue),
+                         pairs_above=sum(per_method[ref][k] > per_method[name][k] for k in shared),
+                         pairs_shared=len(shared))
+        out[name] = entry
+    return out
+
+
+def pooled_table(pooled: dict[str, dict]) -> str:
+    """Markdown table of ``pooled_comparison``."""
+    lines = [f"| method | runs | pairs | mean of last {LAST_K}, pooled (95 % CI) | difference from the reference "
+             "(95 % CI, Welch p) | pairs where the reference is higher |", "|---|---|---|---|---|---|"]
+    for name, e in pooled.items():
+        lo, hi = e[f"last{LAST_K}_ci95"]
+        diff, pairs = ("(reference)", "") if name == next(iter(pooled)) else ("", "")
+        if "reference" in e:
+            dlo, dhi = e["difference_ci95"]
+            diff = f"{e['reference']} - {name}: {e['difference']:+.2f} [{dlo:+.2f}, {dhi:+.2f}], p = {e['welch_p']:.3f}"
+            pairs = f"{e['pairs_above']} of {e['pairs_shared']}"
+        lines.append(f"| {name} | {e['runs']} | {e['pairs']} | {e[f'last{LAST_K}_mean']:.2f} [{lo:.2f}, {hi:.2f}] | "
+                     f"{diff} | {pairs} |")
     return "\n".join(lines)

@@ -30,7 +30,9 @@ def test_merges_pairs_into_one_grid_and_never_overwrites(tmp_path: Path, capsys:
     assert list(bleach["methods"]) == ["gpayn", "sac"] and bleach["demo_success"] == 0.78  # awac left out
     assert bleach["methods"]["gpayn"]["seeds"]["1"]["success"] == [0.5, 0.9]
     md = (out / "grid.md").read_text()
-    assert "| 021_bleach_cleanser__superquadric | gpayn | 2 | 0.90 [0.90, 0.90] | 0.70 |" in md
+    assert "| 021_bleach_cleanser__superquadric | gpayn | 2 | 0.90 [0.90, 0.90] | 0.70 [0.70, 0.70] |" in md
+    assert "## Pooled over the grid's runs" in md and "| sac | 4 | 2 | 0.03 [" in md and "2 of 2" in md
+    assert "Pooled over the grid's runs</h2>" in (out / "grid.html").read_text()
     assert "2 of 10 pairs" in md and "035_power_drill__vgn" in md  # the pairs still missing are named
     assert (out / "grid.png").stat().st_size > 10_000 and "<img src='data:image/png;base64," in \
         (out / "grid.html").read_text()

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from gpayn_policies.results import build_results, results_table, t_interval
+from gpayn_policies.results import build_results, pooled_comparison, pooled_table, results_table, t_interval
 
 
 def _history(success: list[float], lengths: list[float]) -> list[dict]:
@@ -43,6 +43,29 @@ def test_results_json_has_the_schema_and_the_statistics_across_seeds() -> None:
 def test_t_interval_of_one_value_is_the_value() -> None:
     assert t_interval([0.5]) == (0.5, 0.5)
 
+
+
+def test_pooled_comparison_pools_runs_over_pairs_and_gives_welch_difference() -> None:
+    def pair(gpayn: list[list[float]], sac: list[list[float]]) -> dict:
+        h = {m: {i: _history(c, [100.0] * len(c)) for i, c in enumerate(curves)}
+             for m, curves in (("gpayn", gpayn), ("sac", sac))}
+        return build_results(h, demo_success=0.8, demo_mean_length=610.0, budget="cpu")
+
+    # last-3 means per run: gpayn 0.5, 0.7 (pair a) and 0.9 (pair b); sac 0.1, 0.3 and 0.5
+    grid = {"a__x": pair([[0.0, 0.5, 0.5, 0.5], [0.7, 0.7, 0.7]], [[0.1, 0.1, 0.1], [0.3, 0.3, 0.3]]),
+            "b__x": pair([[0.9, 0.9, 0.9]], [[0.9, 0.5, 0.5, 0.5]])}
+    p = pooled_comparison(grid)
+    assert p["gpayn"]["runs"] == 3 and p["gpayn"]["pairs"] == 2 and "reference" not in p["gpayn"]
+    assert p["gpayn"]["last3_mean"] == pytest.approx(0.7) and p["sac"]["last3_mean"] == pytest.approx(0.3)
+    s = p["sac"]
+    assert s["reference"] == "gpayn" and s["difference"] == pytest.approx(0.4)
+    # Welch with equal sds 0.2, n = 3 each: t = 2.449 on 4 dof, half width t(0.975, 4) * 0.1633
+    assert s["welch_p"] == pytest.approx(0.0704, abs=1e-3)
+    assert s["difference_ci95"] == pytest.approx((0.4 - 0.4534, 0.4 + 0.4534), abs=1e-3)
+    assert s["pairs_above"] == 2 and s["pairs_shared"] == 2
+    table = pooled_table(p)
+    assert "| gpayn | 3 | 2 | 0.70 [" in table and "gpayn - sac: +0.40" in table and "2 of 2" in table
+    assert pooled_comparison({}) == {}
 
 @pytest.mark.slow
 def test_multi_seed_experiment_writes_results_for_every_seed(tmp_path: Path, monkeypatch) -> None:
