@@ -211,7 +211,7 @@ def write_grid_report(out: Path, pairs: list[tuple[str, str]], results: dict[str
     import matplotlib.pyplot as plt
 
     from gpayn_policies.plots import comparison
-    from gpayn_policies.results import LAST_K, format_ci, pooled_comparison, pooled_table
+    from gpayn_policies.results import LAST_K, format_ci, pooled_comparison, pooled_table, reach_and_length_cells
 
     (out / "results.json").write_text(json.dumps(results, indent=1))
     objs = sorted({o for o, _ in pairs})
@@ -240,8 +240,7 @@ def write_grid_report(out: Path, pairs: list[tuple[str, str]], results: dict[str
             if not s["seeds"]:
                 lines.append(f"| {key} | {name} | 0 | | | | |")
                 continue
-            reach = ", ".join("never" if x is None else str(x) for x in s["steps_to_demo_success"])
-            length = "-" if s["mean_length_success_last"] is None else f"{s['mean_length_success_last']:.0f}"
+            reach, length = reach_and_length_cells(s)
             lines.append(f"| {key} | {name} | {s['seeds']} | {format_ci(s, 'final_success')} | "
                          f"{format_ci(s, f'last{LAST_K}_success')} | {reach} | {length} |")
         dl = r.get("demo_mean_length")

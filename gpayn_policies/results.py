@@ -93,6 +93,13 @@ def format_ci(summary: dict, key: str) -> str:
         f"{summary[f'{key}_mean']:.2f}"
 
 
+def reach_and_length_cells(summary: dict) -> tuple[str, str]:
+    """Table cells: the steps at which each seed reached the demo pipeline's success, the mean successful length."""
+    reach = ", ".join("never" if r is None else str(r) for r in summary["steps_to_demo_success"])
+    length = summary["mean_length_success_last"]
+    return reach, "-" if length is None else f"{length:.0f}"
+
+
 def results_table(results: dict) -> str:
     """Markdown table: one row per method (mean and 95 % interval across seeds) and the demo pipeline."""
     demo = results["demo_success"]
@@ -106,8 +113,7 @@ def results_table(results: dict) -> str:
         if not s["seeds"]:
             lines.append(f"| {name} | 0 | (no evaluation) | | | | | |")
             continue
-        reach = ", ".join("never" if r is None else str(r) for r in s["steps_to_demo_success"])
-        length = "-" if s["mean_length_success_last"] is None else f"{s['mean_length_success_last']:.0f}"
+        reach, length = reach_and_length_cells(s)
         lines.append(f"| {name} | {s['seeds']} | {format_ci(s, 'final_success')} | "
                      f"{format_ci(s, f'last{LAST_K}_success')} | {s['best_success_mean']:.2f} | {reach} | {length} | "
                      f"{s['env_steps']} |")
