@@ -257,7 +257,7 @@ def write_grid_report(out: Path, pairs: list[tuple[str, str]], results: dict[str
     (out / "grid.html").write_text(_html(f"Grid — {budget} budget", cmdline, table, out / "grid.png", note, extra))
     print(table)
     if extra:
-        print(pooled_table(pooled))
+        print(extra[1])
 
 
 @cli_main()

@@ -57,12 +57,17 @@ def _rate_interval(values: list[float]) -> tuple[float, float]:
     return max(0.0, lo), min(1.0, hi)
 
 
+def last_k_mean(curve: dict) -> float:
+    """One run's mean success over its last ``LAST_K`` evaluations."""
+    return float(np.mean(curve["success"][-LAST_K:]))
+
+
 def method_summary(seeds: dict[str, dict], demo_success: float) -> dict:
     curves = [c for c in seeds.values() if c["steps"]]
     if not curves:
         return {"seeds": 0}
     final = [c["success"][-1] for c in curves]
-    last_k = [float(np.mean(c["success"][-LAST_K:])) for c in curves]
+    last_k = [last_k_mean(c) for c in curves]
     lengths = [v for c in curves for v in c["mean_length_success"][-LAST_K:] if v is not None]
     reach = [steps_to_reach(c, demo_success) for c in curves]
     return {
@@ -135,7 +140,7 @@ def pooled_comparison(grid: dict[str, dict]) -> dict[str, dict]:
     runs: dict[str, list[float]] = {}
     for key, r in grid.items():
         for name, m in r["methods"].items():
-            vals = [float(np.mean(c["success"][-LAST_K:])) for c in m["seeds"].values() if c["success"]]
+            vals = [last_k_mean(c) for c in m["seeds"].values() if c["success"]]
             if vals:
                 runs.setdefault(name, []).extend(vals)
                 per_method.setdefault(name, {})[key] = float(np.mean(vals))
@@ -146,8 +151,8 @@ def pooled_comparison(grid: dict[str, dict]) -> dict[str, dict]:
     for name, vals in runs.items():
         entry = {"runs": len(vals), "pairs": len(per_method[name]), f"last{LAST_K}_mean": float(np.mean(vals)),
                  f"last{LAST_K}_ci95": _rate_interval(vals)}
-        shared = sorted(set(per_method[name]) & set(per_method[ref]))
         if name != ref and len(vals) > 1 and len(runs[ref]) > 1:
+            shared = set(per_method[name]) & set(per_method[ref])
             t = stats.ttest_ind(runs[ref], vals, equal_var=False)
             ci = t.confidence_interval(0.95)
             entry.update(reference=ref, difference=float(np.mean(runs[ref]) - np.mean(vals)),
@@ -162,9 +167,10 @@ def pooled_table(pooled: dict[str, dict]) -> str:
     """Markdown table of ``pooled_comparison``."""
     lines = [f"| method | runs | pairs | mean of last {LAST_K}, pooled (95 % CI) | difference from the reference "
              "(95 % CI, Welch p) | pairs where the reference is higher |", "|---|---|---|---|---|---|"]
+    ref = next(iter(pooled), None)
     for name, e in pooled.items():
         lo, hi = e[f"last{LAST_K}_ci95"]
-        diff, pairs = ("(reference)", "") if name == next(iter(pooled)) else ("", "")
+        diff, pairs = ("(reference)" if name == ref else ""), ""
         if "reference" in e:
             dlo, dhi = e["difference_ci95"]
             diff = f"{e['reference']} - {name}: {e['difference']:+.2f} [{dlo:+.2f}, {dhi:+.2f}], p = {e['welch_p']:.3f}"

@@ -44,7 +44,6 @@ def test_t_interval_of_one_value_is_the_value() -> None:
     assert t_interval([0.5]) == (0.5, 0.5)
 
 
-
 def test_pooled_comparison_pools_runs_over_pairs_and_gives_welch_difference() -> None:
     def pair(gpayn: list[list[float]], sac: list[list[float]]) -> dict:
         h = {m: {i: _history(c, [100.0] * len(c)) for i, c in enumerate(curves)}
@@ -66,6 +65,7 @@ def test_pooled_comparison_pools_runs_over_pairs_and_gives_welch_difference() ->
     table = pooled_table(p)
     assert "| gpayn | 3 | 2 | 0.70 [" in table and "gpayn - sac: +0.40" in table and "2 of 2" in table
     assert pooled_comparison({}) == {}
+
 
 @pytest.mark.slow
 def test_multi_seed_experiment_writes_results_for_every_seed(tmp_path: Path, monkeypatch) -> None:
