@@ -131,49 +131,57 @@ def pooled_comparison(grid: dict[str, dict]) -> dict[str, dict]:
     """Each method's last-``LAST_K`` means pooled over every run of the grid, and its difference from the first
     method's (Welch t): one seed-noisy pair cannot separate two methods, the grid can.
 
-    Runs are pooled as if exchangeable across pairs (pairs weigh by their seed counts); ``pairs_above`` counts the
-    pairs where the reference method's mean is higher, a check that does not pool.
+    Runs are pooled as if exchangeable across pairs (pairs weigh by their seed counts). The difference uses only the
+    pairs both methods ran (a method run on the easiest pair alone is not compared with the reference's whole grid);
+    ``pairs_above`` counts the shared pairs where the reference's mean is higher, a check that does not pool.
     """
     from scipy import stats
 
-    per_method: dict[str, dict[str, float]] = {}  # method -> pair -> mean over seeds; runs kept below
-    runs: dict[str, list[float]] = {}
+    runs: dict[str, dict[str, list[float]]] = {}  # method -> pair -> last-k mean of each seed
     for key, r in grid.items():
         for name, m in r["methods"].items():
             vals = [last_k_mean(c) for c in m["seeds"].values() if c["success"]]
             if vals:
-                runs.setdefault(name, []).extend(vals)
-                per_method.setdefault(name, {})[key] = float(np.mean(vals))
+                runs.setdefault(name, {})[key] = vals
     if not runs:
         return {}
     ref = next(iter(runs))
     out = {}
-    for name, vals in runs.items():
-        entry = {"runs": len(vals), "pairs": len(per_method[name]), f"last{LAST_K}_mean": float(np.mean(vals)),
+    for name, by_pair in runs.items():
+        vals = [v for pair in by_pair.values() for v in pair]
+        entry = {"runs": len(vals), "pairs": len(by_pair), f"last{LAST_K}_mean": float(np.mean(vals)),
                  f"last{LAST_K}_ci95": _rate_interval(vals)}
-        if name != ref and len(vals) > 1 and len(runs[ref]) > 1:
-            shared = set(per_method[name]) & set(per_method[ref])
-            t = stats.ttest_ind(runs[ref], vals, equal_var=False)
+        shared = [k for k in runs[ref] if k in by_pair]
+        ours = [v for k in shared for v in runs[ref][k]]
+        theirs = [v for k in shared for v in by_pair[k]]
+        if name != ref and len(ours) > 1 and len(theirs) > 1:
+            t = stats.ttest_ind(ours, theirs, equal_var=False)
             ci = t.confidence_interval(0.95)
-            entry.update(reference=ref, difference=float(np.mean(runs[ref]) - np.mean(vals)),
+            entry.update(reference=ref, difference=float(np.mean(ours) - np.mean(theirs)),
                          difference_ci95=(float(ci.low), float(ci.high)), welch_p=float(t.pvalue),
-                         pairs_above=sum(per_method[ref][k] > per_method[name][k] for k in shared),
+                         pairs_above=int(sum(np.mean(runs[ref][k]) > np.mean(by_pair[k]) for k in shared)),
                          pairs_shared=len(shared))
         out[name] = entry
     return out
 
 
+def _p_value(p: float) -> str:
+    return "p < 0.001" if p < 0.001 else f"p = {p:.3f}"
+
+
 def pooled_table(pooled: dict[str, dict]) -> str:
     """Markdown table of ``pooled_comparison``."""
     lines = [f"| method | runs | pairs | mean of last {LAST_K}, pooled (95 % CI) | difference from the reference "
-             "(95 % CI, Welch p) | pairs where the reference is higher |", "|---|---|---|---|---|---|"]
+             "on the pairs both ran (95 % CI, Welch p) | pairs where the reference is higher |",
+             "|---|---|---|---|---|---|"]
     ref = next(iter(pooled), None)
     for name, e in pooled.items():
         lo, hi = e[f"last{LAST_K}_ci95"]
         diff, pairs = ("(reference)" if name == ref else ""), ""
         if "reference" in e:
             dlo, dhi = e["difference_ci95"]
-            diff = f"{e['reference']} - {name}: {e['difference']:+.2f} [{dlo:+.2f}, {dhi:+.2f}], p = {e['welch_p']:.3f}"
+            diff = (f"{e['reference']} - {name}: {e['difference']:+.2f} [{dlo:+.2f}, {dhi:+.2f}], "
+                    f"{_p_value(e['welch_p'])}")
             pairs = f"{e['pairs_above']} of {e['pairs_shared']}"
         lines.append(f"| {name} | {e['runs']} | {e['pairs']} | {e[f'last{LAST_K}_mean']:.2f} [{lo:.2f}, {hi:.2f}] | "
                      f"{diff} | {pairs} |")

@@ -67,6 +67,20 @@ def test_pooled_comparison_pools_runs_over_pairs_and_gives_welch_difference() ->
     assert pooled_comparison({}) == {}
 
 
+def test_pooled_difference_uses_only_the_pairs_both_methods_ran() -> None:
+    def pair(curves: dict[str, list[list[float]]]) -> dict:
+        h = {m: {i: _history(c, [100.0] * len(c)) for i, c in enumerate(cs)} for m, cs in curves.items()}
+        return build_results(h, demo_success=0.8, demo_mean_length=610.0, budget="cpu")
+
+    # oerld ran on pair b only: its difference is against gpayn's runs there (0.9, 0.7), not gpayn's whole grid
+    grid = {"a__x": pair({"gpayn": [[0.1] * 3, [0.3] * 3]}),
+            "b__x": pair({"gpayn": [[0.9] * 3, [0.7] * 3], "oerld": [[0.5] * 3, [0.3] * 3]})}
+    o = pooled_comparison(grid)["oerld"]
+    assert o["runs"] == 2 and o["pairs"] == 1 and o["pairs_shared"] == 1 and o["pairs_above"] == 1
+    assert o["difference"] == pytest.approx(0.4)  # 0.8 - 0.4; against the whole grid it would be 0.1
+    assert "p = " in pooled_table(pooled_comparison(grid))
+
+
 @pytest.mark.slow
 def test_multi_seed_experiment_writes_results_for_every_seed(tmp_path: Path, monkeypatch) -> None:
     from gpayn_policies.experiment import main
