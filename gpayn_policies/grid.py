@@ -67,13 +67,16 @@ def _die_with_parent() -> None:  # pragma: no cover - runs in the child between 
         _PRCTL(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
 
 
+def evaluated_step(run: Path) -> int:
+    """The env step of the run's last evaluation (0 before the first)."""
+    path = run / "metrics.jsonl"
+    lines = path.read_text().splitlines() if path.is_file() else []
+    return int(json.loads(lines[-1])["step"]) if lines else 0
+
+
 def finished(run: Path, steps: int) -> bool:
     """The run's last evaluation reached ``steps``."""
-    path = run / "metrics.jsonl"
-    if not path.is_file():
-        return False
-    lines = path.read_text().splitlines()
-    return bool(lines) and int(json.loads(lines[-1])["step"]) >= steps
+    return evaluated_step(run) >= steps
 
 
 # --- tasks (module-level: Dask workers import them) --------------------------------------------------------------
@@ -98,7 +101,9 @@ def dataset_summary(root: Path) -> dict:
 
 def train_task(config: dict, run: str, dataset: dict | None = None) -> dict:
     """Train (or resume) one run through the training CLI; ``dataset`` (the collect task's result) only orders it
-    after the collection. Raises ``RunFailed`` with the log's last lines on a non-zero exit."""
+    after the collection. Returns the seconds it took and the env steps it trained (fewer than the run's own when it
+    resumed, so the driver's ETA does not take a resumed run's tail for a whole run). Raises ``RunFailed`` with the
+    log's last lines on a non-zero exit."""
     folder = Path(run)
     folder.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
@@ -106,8 +111,9 @@ def train_task(config: dict, run: str, dataset: dict | None = None) -> dict:
     # finish) holds the lock; the same run submitted again waits for it and then finds it finished.
     with (folder / ".lock").open("w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
-        if finished(folder, int(config["steps"])):
-            return {"run": run, "seconds": 0.0}
+        start = evaluated_step(folder)
+        if start >= int(config["steps"]):
+            return {"run": run, "seconds": 0.0, "steps": 0}
         cfg_path = folder / "experiment_train.yaml"
         cfg_path.write_text(yaml.safe_dump(config))
         cmd = [sys.executable, "-m", "gpayn_policies.train", "--config", str(cfg_path)]
@@ -118,7 +124,7 @@ def train_task(config: dict, run: str, dataset: dict | None = None) -> dict:
     if code != 0:
         tail = [x for x in (folder / "train.log").read_text().splitlines() if x.strip() and "step/s" not in x][-3:]
         raise RunFailed(f"{folder}: training exited with code {code}: {' | '.join(tail)}")
-    return {"run": run, "seconds": time.time() - t0}
+    return {"run": run, "seconds": time.time() - t0, "steps": int(config["steps"]) - start}
 
 
 # --- the driver ---------------------------------------------------------------------------------------------------
@@ -182,7 +188,9 @@ def run_grid(client, runs: list[RunSpec], datasets: dict[str, dict], pair_dirs: 
         for future in done:
             spec = todo[future]
             try:
-                durations.append(future.result()["seconds"])
+                result = future.result()
+                if result["steps"] > 0:  # seconds per whole run, scaled up from a resumed run's tail
+                    durations.append(result["seconds"] * int(spec.config["steps"]) / result["steps"])
                 outcome.done.append(spec)
             except Exception as exc:  # noqa: BLE001 - reported, the other runs go on
                 outcome.failed[spec] = " ".join(str(exc).split())

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from gpayn_policies.experiment import _pairs
-from gpayn_policies.grid import finished
+from gpayn_policies.grid import evaluated_step, finished, train_task
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
@@ -48,6 +48,17 @@ def test_a_grid_runs_every_pair_and_reports_the_failed_run(grid) -> None:
         assert (out / name).stat().st_size > 0
     assert "| 004_sugar_box__vgn | sac | 1 |" in (out / "grid.md").read_text()
     assert "runs finished" in proc.stdout  # progress lines
+
+
+def test_a_finished_run_is_not_trained_again_and_reports_no_steps(tmp_path: Path) -> None:
+    run = tmp_path / "seed0"
+    assert evaluated_step(run) == 0 and not finished(run, 20)
+    run.mkdir()
+    (run / "metrics.jsonl").write_text(json.dumps({"step": 10}) + "\n" + json.dumps({"step": 20}) + "\n")
+    assert evaluated_step(run) == 20 and finished(run, 20) and not finished(run, 30)
+    # the driver's ETA scales seconds by steps trained: a run found finished contributes nothing
+    assert train_task({"steps": 20}, str(run)) == {"run": str(run), "seconds": 0.0, "steps": 0}
+    assert not (run / "train.log").exists()
 
 
 def test_pairs_all_and_unknown() -> None:
