@@ -44,15 +44,17 @@ def test_t_interval_of_one_value_is_the_value() -> None:
     assert t_interval([0.5]) == (0.5, 0.5)
 
 
-def test_pooled_comparison_pools_runs_over_pairs_and_gives_welch_difference() -> None:
-    def pair(gpayn: list[list[float]], sac: list[list[float]]) -> dict:
-        h = {m: {i: _history(c, [100.0] * len(c)) for i, c in enumerate(curves)}
-             for m, curves in (("gpayn", gpayn), ("sac", sac))}
-        return build_results(h, demo_success=0.8, demo_mean_length=610.0, budget="cpu")
+def _pair(curves: dict[str, list[list[float]]]) -> dict:
+    """One pair's results from each method's success curves (one per seed)."""
+    h = {m: {i: _history(c, [100.0] * len(c)) for i, c in enumerate(cs)} for m, cs in curves.items()}
+    return build_results(h, demo_success=0.8, demo_mean_length=610.0, budget="cpu")
 
+
+def test_pooled_comparison_pools_runs_over_pairs_and_gives_welch_difference() -> None:
     # last-3 means per run: gpayn 0.5, 0.7 (pair a) and 0.9 (pair b); sac 0.1, 0.3 and 0.5
-    grid = {"a__x": pair([[0.0, 0.5, 0.5, 0.5], [0.7, 0.7, 0.7]], [[0.1, 0.1, 0.1], [0.3, 0.3, 0.3]]),
-            "b__x": pair([[0.9, 0.9, 0.9]], [[0.9, 0.5, 0.5, 0.5]])}
+    grid = {"a__x": _pair({"gpayn": [[0.0, 0.5, 0.5, 0.5], [0.7, 0.7, 0.7]],
+                           "sac": [[0.1, 0.1, 0.1], [0.3, 0.3, 0.3]]}),
+            "b__x": _pair({"gpayn": [[0.9, 0.9, 0.9]], "sac": [[0.9, 0.5, 0.5, 0.5]]})}
     p = pooled_comparison(grid)
     assert p["gpayn"]["runs"] == 3 and p["gpayn"]["pairs"] == 2 and "reference" not in p["gpayn"]
     assert p["gpayn"]["last3_mean"] == pytest.approx(0.7) and p["sac"]["last3_mean"] == pytest.approx(0.3)
@@ -68,13 +70,9 @@ def test_pooled_comparison_pools_runs_over_pairs_and_gives_welch_difference() ->
 
 
 def test_pooled_difference_uses_only_the_pairs_both_methods_ran() -> None:
-    def pair(curves: dict[str, list[list[float]]]) -> dict:
-        h = {m: {i: _history(c, [100.0] * len(c)) for i, c in enumerate(cs)} for m, cs in curves.items()}
-        return build_results(h, demo_success=0.8, demo_mean_length=610.0, budget="cpu")
-
     # oerld ran on pair b only: its difference is against gpayn's runs there (0.9, 0.7), not gpayn's whole grid
-    grid = {"a__x": pair({"gpayn": [[0.1] * 3, [0.3] * 3]}),
-            "b__x": pair({"gpayn": [[0.9] * 3, [0.7] * 3], "oerld": [[0.5] * 3, [0.3] * 3]})}
+    grid = {"a__x": _pair({"gpayn": [[0.1] * 3, [0.3] * 3]}),
+            "b__x": _pair({"gpayn": [[0.9] * 3, [0.7] * 3], "oerld": [[0.5] * 3, [0.3] * 3]})}
     o = pooled_comparison(grid)["oerld"]
     assert o["runs"] == 2 and o["pairs"] == 1 and o["pairs_shared"] == 1 and o["pairs_above"] == 1
     assert o["difference"] == pytest.approx(0.4)  # 0.8 - 0.4; against the whole grid it would be 0.1
