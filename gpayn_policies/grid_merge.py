@@ -82,8 +82,8 @@ def main(argv: list[str] | None = None) -> int:
     missing = [f"{o}__{g}" for o, g in pairs if f"{o}__{g}" not in results]
     cmdline = "python -m gpayn_policies.grid_merge " + " ".join(argv if argv is not None else sys.argv[1:])
     write_grid_report(a.out, pairs, results, budget, cmdline, wall_s=0.0, failed={},
-                      note=f"{len(results)} of {len(pairs)} pairs, merged from separate runs (sources.md); "
-                           f"no results yet: {', '.join(missing) or 'none'}")
+                      note=f"{len(results)} of {len(pairs)} pairs, merged from separate runs (sources.md)"
+                           + (f"; no results yet: {', '.join(missing)}" if missing else ""))
     rows = "\n".join(f"| {k} | `{sources[k]}` | {', '.join(results[k]['methods'])} |" for k in results)
     (a.out / "sources.md").write_text("# Where each pair's results come from\n\n| pair | folder | methods |\n"
                                       f"|---|---|---|\n{rows}\n")
