@@ -216,7 +216,7 @@ def write_grid_report(out: Path, pairs: list[tuple[str, str]], results: dict[str
     (out / "results.json").write_text(json.dumps(results, indent=1))
     objs = sorted({o for o, _ in pairs})
     gens = sorted({g for _, g in pairs})
-    fig, axes = plt.subplots(len(objs), len(gens), figsize=(6 * len(gens), 3.8 * len(objs)), squeeze=False)
+    fig, axes = plt.subplots(len(objs), len(gens), figsize=(8.2 * len(gens), 3.8 * len(objs)), squeeze=False)
     for i, o in enumerate(objs):
         for j, g in enumerate(gens):
             key = f"{o}__{g}"

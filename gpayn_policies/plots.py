@@ -32,29 +32,41 @@ def learning_curve(history: list[dict], path: Path, title: str) -> None:
     plt.close(fig)
 
 
+def method_style(name: str) -> tuple[str, str]:
+    """(colour, marker) of a method, fixed by name so a method looks the same in every panel and figure whichever
+    subset of methods a pair ran: G-PAYN first (blue, as in every figure so far), then the registry's order;
+    unregistered names follow."""
+    from gpayn_policies.methods import available
+
+    names = ["gpayn", *(n for n in available() if n != "gpayn")]
+    i = names.index(name) if name in names else len(names) + sum(map(ord, name)) % 4
+    return f"C{i % 10}", "osD^vPX*"[i % 8]
+
+
 def comparison(results: dict, path: Path, title: str, ax: plt.Axes | None = None) -> None:
     """Fig.-5-style plot from ``results.json`` content: per method the mean success across seeds with a band (the
     95 % Student-t interval when there are several seeds, clipped to [0, 1]), the demo pipeline as a dashed line.
-    With ``ax`` it draws into that panel (grids of pairs) instead of writing ``path``."""
+    With ``ax`` it draws into that panel (grids of pairs) instead of writing ``path``. The legend sits right of the
+    axes: inside, it hid curves once a pair had five methods."""
     from gpayn_policies.results import t_interval
 
     own = ax is None
     if own:
-        fig, ax = plt.subplots(figsize=(8, 5))
-    markers = "osD^vP"
-    for i, (name, m) in enumerate(results["methods"].items()):
+        fig, ax = plt.subplots(figsize=(10.5, 5))
+    for name, m in results["methods"].items():
         curves = [c for c in m["seeds"].values() if c["steps"]]
         if not curves:
             continue
+        color, marker = method_style(name)
         n = min(len(c["steps"]) for c in curves)  # seeds still running have fewer evaluations
         steps = curves[0]["steps"][:n]
         values = np.array([c["success"][:n] for c in curves])
         mean = values.mean(axis=0)
         label = f"{name} ({len(curves)} seed{'s' if len(curves) > 1 else ''})"
-        ax.plot(steps, mean, marker=markers[i % len(markers)], ms=7, lw=2, color=f"C{i}", label=label)
+        ax.plot(steps, mean, marker=marker, ms=7, lw=2, color=color, label=label)
         if len(curves) > 1:
             band = np.array([t_interval(list(values[:, j])) for j in range(n)]).clip(0, 1)
-            ax.fill_between(steps, band[:, 0], band[:, 1], color=f"C{i}", alpha=0.18)
+            ax.fill_between(steps, band[:, 0], band[:, 1], color=color, alpha=0.18)
     demo = results.get("demo_success")
     if demo is not None:
         ax.axhline(demo, color="k", ls="--", label=f"demo pipeline ({demo:.2f})")
@@ -62,7 +74,8 @@ def comparison(results: dict, path: Path, title: str, ax: plt.Axes | None = None
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
     multi = any(len(m["seeds"]) > 1 for m in results["methods"].values())
-    ax.legend(fontsize=8, title="bands: 95 % t-interval across seeds" if multi else None, title_fontsize=8)
+    ax.legend(fontsize=8, title="bands: 95 % t-interval\nacross seeds" if multi else None, title_fontsize=8,
+              loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     if own:
         fig.tight_layout()
         fig.savefig(path, dpi=110)
