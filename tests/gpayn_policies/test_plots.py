@@ -1,7 +1,5 @@
 """Plot styling: a method keeps its colour across panels whichever methods a pair ran."""
 
-import json
-
 import matplotlib.pyplot as plt
 
 from gpayn_policies.methods import available
@@ -12,7 +10,7 @@ def test_each_method_has_its_own_style_and_gpayn_leads():
     styles = [method_style(n) for n in available()]
     assert len(set(styles)) == len(styles)
     assert method_style("gpayn") == ("C0", "o")
-    assert method_style("not_a_method") not in styles[:4]  # an unknown name does not take a built-in's colour
+    assert method_style("not_a_method") not in styles  # an unknown name does not take a built-in's style
 
 
 def _results(names):
@@ -20,11 +18,11 @@ def _results(names):
     return {"methods": {n: {"seeds": {"0": curve}} for n in names}, "demo_success": 0.5}
 
 
-def test_colour_follows_the_name_not_the_order(tmp_path):
+def test_colour_follows_the_name_not_the_order():
     colours = []
     for names in (["gpayn", "awac"], ["awac", "sac", "gpayn"]):
         fig, ax = plt.subplots()
-        comparison(json.loads(json.dumps(_results(names))), None, "t", ax=ax)
+        comparison(_results(names), None, "t", ax=ax)
         colours.append({line.get_label().split()[0]: line.get_color() for line in ax.get_lines()})
         legend = ax.get_legend()
         assert legend.get_bbox_to_anchor().x0 > ax.bbox.x1 - 1  # the legend is outside the axes, right of them
