@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 from gpayn_policies.networks import resolve_precision
+from gpayn_policies.provenance import FRONT_MATTER_KEY, software_versions
 from gpayn_policies.train_config import TrainConfig
 
 
@@ -16,6 +17,7 @@ def _fmt(x: object, digits: int = 2) -> str:
 def write_card(folder: Path, cfg: TrainConfig, history: list[dict], evaluation: dict | None, dataset: dict,
                env_steps: int, schedule: str = "", videos: dict[str, str] | None = None) -> Path:
     ev = evaluation or {}
+    software = software_versions()
     video_lines = "".join(f"- [{kind} (MP4)]({name})\n" for kind, name in (videos or {}).items())
     video_block = (f"\nVideos of this evaluation (whole episodes, replayed):\n\n{video_lines}" if video_lines else "")
     budget = {"cpu": "**CPU budget (reduced settings, not the paper's)**", "paper": "paper settings",
@@ -26,7 +28,8 @@ def write_card(folder: Path, cfg: TrainConfig, history: list[dict], evaluation: 
     front = {"library": "gpayn", "method": cfg.method, "update_schedule": schedule, "object": cfg.object, "grasp_generator": cfg.generator,
              "observations": cfg.obs, "reward": cfg.reward, "budget": cfg.budget, "env_steps": env_steps,
              "success_rate": ev.get("success_rate"), "eval_episodes": ev.get("episodes"),
-             "dataset": dataset.get("repo_id"), "dataset_revision": dataset.get("revision")}
+             "dataset": dataset.get("repo_id"), "dataset_revision": dataset.get("revision"),
+             FRONT_MATTER_KEY: software}
     rows = "\n".join(f"| {h['step']} | {_fmt(h['success_rate'])} | [{_fmt(h['ci_low'])}, {_fmt(h['ci_high'])}] | "
                      f"{_fmt(h['mean_length'], 0)} | {_fmt(h['eval_return'], 1)} |" for h in history)
     text = f"""---
@@ -51,6 +54,7 @@ A G-PAYN-family grasping policy for the simulated iCub right hand (gpayn), train
 | matmul precision | {resolve_precision(cfg.sac.matmul_precision, cfg.device)} (configured `{cfg.sac.matmul_precision}`) |
 | reward | `{cfg.reward}` ({"-1 on every non-success end, IK failure included" if cfg.reward == "paper" else "reference code: IK failure ends without a penalty"}) |
 | seed / device | {cfg.seed} / {cfg.device} |
+| software | {", ".join(f"{k} {v}" for k, v in software.items())} |
 
 ## Evaluation
 

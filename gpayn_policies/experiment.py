@@ -153,10 +153,12 @@ def write_pair_report(folder: Path, obj: str, generator: str, labels: list[str],
                       dataset: dict, cmdline: str, wall_s: float, failed: dict[str, str]) -> dict:
     """Per-pair artefacts from the run folders (metrics CSVs, cards, results.json/md/html, comparison.png)."""
     from gpayn_policies.plots import comparison
+    from gpayn_policies.provenance import describe, read_software
     from gpayn_policies.results import build_results, results_table
 
     (folder / "metrics").mkdir(parents=True, exist_ok=True)
     (folder / "cards").mkdir(exist_ok=True)
+    software = []  # each card's record of the versions its run was trained with
     histories = {m: {s: _read_history(folder / "runs" / m / f"seed{s}") for s in seeds} for m in labels}
     for m in labels:
         for s in seeds:
@@ -169,19 +171,21 @@ def write_pair_report(folder: Path, obj: str, generator: str, labels: list[str],
             card = folder / "runs" / m / f"seed{s}" / "checkpoints" / "last" / "README.md"
             if card.is_file():
                 (folder / "cards" / f"{m}__seed{s}.md").write_text(card.read_text())
+                software.append(read_software(card))
     results = build_results(histories, dataset.get("demo_success", float("nan")),
-                            dataset.get("demo_mean_length", float("nan")), budget)
+                            dataset.get("demo_mean_length", float("nan")), budget, software)
+    software_line = describe(results["software"], results["software_unrecorded"])
     (folder / "results.json").write_text(json.dumps(results, indent=1))
     label = "CPU budget (reduced: state obs, 2x256 nets, short runs)" if budget == "cpu" else "paper budget"
     comparison(results, folder / "comparison.png", f"{obj} / {generator}\n{label}, seeds {seeds}")
     table = results_table(results)
     md = (f"# {obj} / {generator} — {budget} budget\n\n`{cmdline}`\n\nseeds {seeds}; wall-clock "
           f"{wall_s / 60:.1f} min; {dataset.get('episodes', '?')} demos; failed runs: {failed or 'none'}\n\n"
-          f"{table}\n\n![comparison](comparison.png)\n")
+          f"{software_line}\n\n{table}\n\n![comparison](comparison.png)\n")
     (folder / "results.md").write_text(md)
     (folder / "results.html").write_text(_html(f"{obj} / {generator} — {budget} budget", cmdline, table,
                                                folder / "comparison.png", f"seeds {seeds}; wall-clock "
-                                               f"{wall_s / 60:.1f} min"))
+                                               f"{wall_s / 60:.1f} min; {software_line}"))
     print(table)
     return results
 

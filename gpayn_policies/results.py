@@ -3,13 +3,15 @@
 ``results.json`` (one object x generator pair)::
 
     {"demo_success": 0.8, "demo_mean_length": 610.0, "budget": "cpu",
+     "software": [{"python": "3.11.7", "cpu": "...", "mujoco": "4.2.0", ...}], "software_unrecorded": 0,
      "methods": {"gpayn": {"seeds": {"0": {"steps": [...], "success": [...], "mean_length_success": [...]}},
                            "summary": {...}}}}
 
 ``mean_length_success`` is null at evaluations where no episode succeeded. Per method the summary gives the final
 success (mean and 95 % Student-t interval across seeds), the mean of each seed's last ``LAST_K`` evaluations, the
 best success, the env steps at which each seed first reached the demo pipeline's success, and the mean length of
-successful evaluation grasps over the last evaluations.
+successful evaluation grasps over the last evaluations. ``software`` lists the distinct version sets the runs were
+trained with (``gpayn_policies.provenance``); ``software_unrecorded`` counts runs whose cards predate that record.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from gpayn_policies.provenance import distinct
 
 LAST_K = 3
 """Evaluations averaged for "final" performance (a single evaluation is noisy)."""
@@ -81,13 +85,15 @@ def method_summary(seeds: dict[str, dict], demo_success: float) -> dict:
 
 
 def build_results(histories: dict[str, dict[int, list[dict]]], demo_success: float, demo_mean_length: float,
-                  budget: str) -> dict:
-    """``results.json`` content from {method: {seed: metrics history}}."""
+                  budget: str, software: list[dict[str, str] | None] | None = None) -> dict:
+    """``results.json`` content from {method: {seed: metrics history}}; ``software``: the version sets the
+    runs were trained with (``gpayn_policies.provenance``): one entry per run, None where its card has no record."""
     methods = {}
     for method, per_seed in histories.items():
         seeds = {str(s): seed_curve(h) for s, h in sorted(per_seed.items())}
         methods[method] = {"seeds": seeds, "summary": method_summary(seeds, demo_success)}
     return {"demo_success": demo_success, "demo_mean_length": _finite(demo_mean_length), "budget": budget,
+            "software": distinct(software or []), "software_unrecorded": sum(e is None for e in software or []),
             "methods": methods}
 
 

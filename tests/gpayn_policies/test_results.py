@@ -7,6 +7,7 @@ import math
 import os
 from pathlib import Path
 
+import mujoco
 import pytest
 
 from gpayn_policies.results import build_results, pooled_comparison, pooled_table, results_table, t_interval
@@ -96,6 +97,9 @@ def test_multi_seed_experiment_writes_results_for_every_seed(tmp_path: Path, mon
         assert r["methods"][m]["seeds"]["1"]["steps"] == [20, 40]
     for f in ("comparison.png", "results.md", "results.html", "metrics/gpayn__seed1.csv", "cards/gpayn__seed0.md"):
         assert (out / f).is_file(), f
+    (software,) = r["software"]  # every run of this process used the same versions: one set, named in results.md
+    assert software["mujoco"] == mujoco.__version__
+    assert f"software: python {software['python']}, cpu {software['cpu']}, gpayn " in (out / "results.md").read_text()
     # the same command again skips the finished runs
     assert main(argv) == 0
     assert json.loads((out / "results.json").read_text())["methods"]["gpayn"]["seeds"]["0"]["steps"] == [20, 40]

@@ -6,6 +6,7 @@ import json
 import os
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 import torch
@@ -14,6 +15,7 @@ from gpayn_policies.buffer import ReplayBuffer
 from gpayn_policies.checkpoint import from_pretrained
 from gpayn_policies.dataset_buffer import check_dataset, fill_buffer, load_transitions
 from gpayn_policies.errors import ReplayBufferError
+from gpayn_policies.provenance import read_software
 from gpayn_policies.train import main as train_main
 
 from .conftest import TINY
@@ -94,6 +96,10 @@ def test_train_cli_writes_checkpoints_cards_and_refuses_to_overwrite(demos: Path
     assert "local/sugar" in card and "env_steps: 60" in card
     assert "| entropy temperature | initial 1, target entropy -15.0, learned |" in card
     assert "| matmul precision | fp32 (configured `fp32`) |" in card
+    software = read_software(last / "README.md")  # the versions the run was trained with, read back
+    assert software["mujoco"] == mujoco.__version__
+    assert software["torch"].split("+")[0] == torch.__version__.split("+")[0]
+    assert f"mujoco {mujoco.__version__}" in card
     assert train_main(args) == 2
 
 
