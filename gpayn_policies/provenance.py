@@ -8,6 +8,7 @@ sets its runs used, so two results can be told apart by more than their date.
 
 from __future__ import annotations
 
+import functools
 import json
 import platform
 import subprocess
@@ -42,8 +43,12 @@ def _cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
+@functools.cache
 def software_versions() -> dict[str, str]:
-    """Python, the CPU and the versions of the packages that decide a run's numbers (simulator, IK, learner, data)."""
+    """Python, the CPU and the versions of the packages that decide a run's numbers (simulator, IK, learner, data).
+
+    Cached: the first call's answer holds for the process, so a run that calls it when it starts records the
+    commit it loaded, not one made while it trained."""
     found = {"python": platform.python_version(), "cpu": _cpu_model()}
     for name in PACKAGES:
         try:

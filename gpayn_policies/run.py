@@ -18,6 +18,7 @@ from gpayn_policies import card, methods, plots
 from gpayn_policies.agent import SACAgent
 from gpayn_policies.buffer import Batch, ReplayBuffer
 from gpayn_policies.checkpoint import from_pretrained, load_training_state, save_pretrained, stored_modules
+from gpayn_policies.provenance import software_versions
 from gpayn_policies.train_config import TrainConfig
 
 log = logging.getLogger(__name__)
@@ -44,6 +45,7 @@ class Run:
         self.step = 0
         self.history: list[dict] = []
         self.dataset_info: dict = {}
+        software_versions()  # pins the record to the code this process loaded (the card writes it at each save)
 
     def _new_buffer(self) -> ReplayBuffer:
         return ReplayBuffer(self.cfg.sac.buffer_size, self.obs_dim, self.action_dim, device=self.device,
