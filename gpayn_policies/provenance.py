@@ -29,7 +29,9 @@ def _git_commit() -> str | None:
                              capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.TimeoutExpired):
         return None
-    return out.stdout.strip() or None if out.returncode == 0 else None
+    if out.returncode != 0:
+        return None
+    return out.stdout.strip() or None
 
 
 def _cpu_model() -> str:
@@ -43,12 +45,16 @@ def _cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
-@functools.cache
 def software_versions() -> dict[str, str]:
     """Python, the CPU and the versions of the packages that decide a run's numbers (simulator, IK, learner, data).
 
-    Cached: the first call's answer holds for the process, so a run that calls it when it starts records the
-    commit it loaded, not one made while it trained."""
+    The first call's answer holds for the process, so a run that calls it when it starts records the commit it
+    loaded, not one made while it trained."""
+    return dict(_first_versions())
+
+
+@functools.cache
+def _first_versions() -> dict[str, str]:
     found = {"python": platform.python_version(), "cpu": _cpu_model()}
     for name in PACKAGES:
         try:
