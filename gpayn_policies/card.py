@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 from gpayn_policies.networks import resolve_precision
-from gpayn_policies.provenance import FRONT_MATTER_KEY, software_versions
+from gpayn_policies.provenance import FRONT_MATTER_KEY, one_line, software_versions
 from gpayn_policies.train_config import TrainConfig
 
 
@@ -54,7 +54,7 @@ A G-PAYN-family grasping policy for the simulated iCub right hand (gpayn), train
 | matmul precision | {resolve_precision(cfg.sac.matmul_precision, cfg.device)} (configured `{cfg.sac.matmul_precision}`) |
 | reward | `{cfg.reward}` ({"-1 on every non-success end, IK failure included" if cfg.reward == "paper" else "reference code: IK failure ends without a penalty"}) |
 | seed / device | {cfg.seed} / {cfg.device} |
-| software | {", ".join(f"{k} {v}" for k, v in software.items())} |
+| software | {one_line(software)} |
 
 ## Evaluation
 

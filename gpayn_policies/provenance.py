@@ -11,27 +11,13 @@ from __future__ import annotations
 import functools
 import json
 import platform
-import subprocess
 from importlib import metadata
 from pathlib import Path
 
-PACKAGES = ("gpayn", "mujoco", "mink", "torch", "numpy", "lerobot", "gymnasium")
+from gpayn_data.metadata import code_version
+
+PACKAGES = ("mujoco", "mink", "torch", "numpy", "lerobot", "gymnasium")
 FRONT_MATTER_KEY = "software"
-
-
-def _git_commit() -> str | None:
-    """The checkout's commit (``+dirty`` when it has uncommitted changes), or None outside a git checkout."""
-    root = Path(__file__).resolve().parents[1]
-    if not (root / ".git").exists():
-        return None
-    try:
-        out = subprocess.run(["git", "-C", str(root), "describe", "--always", "--dirty=+dirty", "--abbrev=12"],
-                             capture_output=True, text=True, timeout=10)
-    except (OSError, subprocess.TimeoutExpired):
-        return None
-    if out.returncode != 0:
-        return None
-    return out.stdout.strip() or None
 
 
 def _cpu_model() -> str:
@@ -55,15 +41,12 @@ def software_versions() -> dict[str, str]:
 
 @functools.cache
 def _first_versions() -> dict[str, str]:
-    found = {"python": platform.python_version(), "cpu": _cpu_model()}
+    found = {"python": platform.python_version(), "cpu": _cpu_model(), "gpayn": code_version()}  # with its commit
     for name in PACKAGES:
         try:
             found[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             found[name] = "not installed"
-    commit = _git_commit()
-    if commit:
-        found["gpayn_commit"] = commit
     return found
 
 
@@ -90,12 +73,17 @@ def distinct(entries: list[dict[str, str] | None]) -> list[dict[str, str]]:
     return seen
 
 
+def one_line(entry: dict[str, str]) -> str:
+    """``python 3.11.7, cpu ..., mujoco 4.2.0, ...``: one software set as the cards and reports print it."""
+    return ", ".join(f"{k} {v}" for k, v in entry.items())
+
+
 def describe(entries: list[dict[str, str]], unrecorded: int = 0) -> str:
     """The software sets for the markdown reports, e.g. ``software: mujoco 4.2.0, torch 2.10.0, ...``;
     ``unrecorded`` runs (cards older than the record) are counted, so one set is not read as every run's."""
     if not entries:
         return "software: not recorded (runs made before gpayn recorded it)"
-    lines = [", ".join(f"{k} {v}" for k, v in e.items()) for e in entries]
+    lines = [one_line(e) for e in entries]
     head = "software" if len(lines) == 1 else f"software ({len(lines)} different sets among the runs)"
     tail = f" ({unrecorded} more runs made before gpayn recorded it)" if unrecorded else ""
     return f"{head}: " + "; ".join(lines) + tail
