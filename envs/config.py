@@ -19,8 +19,10 @@ class EnvConfig:
     """Mass [kg] of a mesh-file object; with a named object it replaces the object's mass."""
     grasp_generator: str = "true_pose"
     """Registered grasp generator that gives the episode's grasp pose."""
-    obs_mode: Literal["state", "vision"] = "state"
-    """``state``: no rendering; ``vision``: adds the 2560-d CLIP+Flare feature of the head camera."""
+    obs_mode: Literal["state", "proprio", "vision"] = "state"
+    """Which policy observation the env is for (``envs.observation``): ``state`` (42-d Markov state) and ``proprio``
+    (the paper's 23 non-visual inputs) never render and return the same Dict; ``vision`` adds the 2560-d CLIP+Flare
+    feature of the head camera."""
     include_images: bool = False
     """Also return the raw head RGB image (``image``, 480x640x3 uint8); renders in any mode."""
     max_episode_steps: int = C.MAX_EPISODE_STEPS

@@ -24,11 +24,18 @@ from envs.errors import GpaynError
 from envs.grasping import GraspProposal, GraspScene, NoGraspFound, make_generator
 from envs.ik import ArmIK
 from envs.objects import resolve_object
-from envs.observation import STATE_SPEC, observation_spec
+from envs.observation import observation_spec
 from envs.perception.camera import HeadCamera
 from envs.reward import NO_GRASP_CAUSE, StepOutcome, is_goal, shaped_reward, step_outcome
 from envs.robot.hand import HAND_ACTUATOR_SPECS, hand_joint_qpos
-from envs.rotations import matrix_to_quat, matrix_to_ypr, yaw_matrix, ypr_to_matrix
+from envs.rotations import (
+    matrix_to_quat,
+    matrix_to_rot6d,
+    matrix_to_rotvec,
+    matrix_to_ypr,
+    yaw_matrix,
+    ypr_to_matrix,
+)
 from envs.scene import build_scene
 
 log = logging.getLogger(__name__)
@@ -141,7 +148,7 @@ class ICubGraspEnv(gym.Env):
     def _make_observation_space(self) -> gym.spaces.Dict:
         cfg = self.config
         if cfg.obs_mode == "vision" and not cfg.encode_clip:  # the head image goes out; CLIP runs batched outside
-            return STATE_SPEC.dict_space(include_images=True)
+            return observation_spec("proprio").dict_space(include_images=True)
         return observation_spec(cfg.obs_mode).dict_space(include_images=cfg.include_images)
 
     # --- measured quantities ------------------------------------------------------------------------------------
@@ -230,14 +237,31 @@ class ICubGraspEnv(gym.Env):
 
     # --- observation -----------------------------------------------------------------------------------------------
     def _observation(self, touch: np.ndarray, first: bool = False) -> dict[str, np.ndarray]:
+        """The record (``envs.observation``): hand and object from the same kinematics pass (``xpos``/``xmat`` of
+        the state the last ``mj_forward`` or substep started from), so their relative pose is consistent."""
+        d = self.data
+        hand_pos = d.site_xpos[self._site]
+        hand_rot = d.site_xmat[self._site].reshape(3, 3)
         cartesian = np.empty(6, np.float32)
-        cartesian[:3] = self.data.site_xpos[self._site]
-        cartesian[3:] = matrix_to_ypr(self.data.site_xmat[self._site].reshape(3, 3))
+        cartesian[:3] = hand_pos
+        cartesian[3:] = matrix_to_ypr(hand_rot)
+        ik_target = np.empty(6, np.float32)
+        ik_target[:3] = self._target_pos - hand_pos
+        ik_target[3:] = matrix_to_rotvec(ypr_to_matrix(self._target_ypr) @ hand_rot.T)
+        obj_pos = d.xpos[self._obj_body]
+        obj_rot = d.xmat[self._obj_body].reshape(3, 3)
+        object_pose = np.empty(9, np.float32)
+        object_pose[:3] = hand_rot.T @ (obj_pos - hand_pos)
+        object_pose[3:] = matrix_to_rot6d(hand_rot.T @ obj_rot)
         obs = {
-            "joints": self.data.actuator_length[self._hand_act].astype(np.float32),
-            "touch": touch,
+            "joints": d.actuator_length[self._hand_act].astype(np.float32),
             "cartesian": cartesian,
+            "touch": touch,
+            "hand_rotation": matrix_to_rot6d(hand_rot).astype(np.float32),
+            "ik_target": ik_target,
             "object_center": self._object_center_f32.copy(),
+            "object_pose": object_pose,
+            "object_height": np.array([obj_pos[2] - C.TABLE_TOP_Z], np.float32),
         }
         include_image = self.config.include_images or (self.config.obs_mode == "vision" and self.clip is None)
         if self.clip is not None or include_image:

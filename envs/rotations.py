@@ -52,3 +52,26 @@ def yaw_matrix(yaw: float) -> np.ndarray:
     """Rotation about world z."""
     c, s = np.cos(yaw), np.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def matrix_to_rot6d(R: np.ndarray) -> np.ndarray:
+    """Rotation matrix -> its 6-D form (first column, then second column): continuous over all rotations
+    (Zhou et al. 2019), unlike Euler angles, which jump by 2 pi."""
+    return np.concatenate([R[:, 0], R[:, 1]])
+
+
+def matrix_to_rotvec(R: np.ndarray) -> np.ndarray:
+    """Rotation matrix -> rotation vector (axis * angle, angle in [0, pi]); exact to first order near identity,
+    where the IK target's small offsets live."""
+    skew = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    cos = min(1.0, max(-1.0, 0.5 * (float(R[0, 0] + R[1, 1] + R[2, 2]) - 1.0)))
+    sin = float(np.linalg.norm(skew))
+    angle = math.atan2(sin, cos)
+    if sin < 1e-9:
+        if cos > 0:  # identity (or within rounding of it)
+            return skew
+        # a half turn: the axis is the dominant column of R + I
+        M = R + np.eye(3)
+        axis = M[:, int(np.argmax(np.linalg.norm(M, axis=0)))]
+        return math.pi * axis / np.linalg.norm(axis)
+    return skew * (angle / sin)

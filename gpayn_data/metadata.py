@@ -34,7 +34,7 @@ from envs.errors import GpaynError
 LEGACY_EPISODES_FILE = "meta/gpayn_episodes.parquet"
 """Format 1's per-episode table (read only by ``gpayn_data.migrate``)."""
 COLLECTION_FILE = "meta/gpayn_collection.json"
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 EPISODE_PREFIX = "gpayn/"
 """Prefix of our columns in ``meta/episodes`` (LeRobot's own use ``data/``, ``videos/``, ``stats/``, ``meta/``)."""
 COLUMNS = ["episode_index", "object", "grasp_generator", "success", "cause", "length", "seed", "return",
@@ -171,15 +171,18 @@ def require_current_format(root: Path) -> None:
                            f"migrate it with {migrate_hint(root)}")
 
 
-def episodes(repo_id: str | None = None, root: str | Path | None = None) -> pd.DataFrame:
-    """The per-episode table of a dataset (one row per episode), from the ``gpayn/*`` columns of ``meta/episodes``."""
+def episodes(repo_id: str | None = None, root: str | Path | None = None, *, check_format: bool = True
+             ) -> pd.DataFrame:
+    """The per-episode table of a dataset (one row per episode), from the ``gpayn/*`` columns of ``meta/episodes``
+    (``check_format=False``: also of an older format that keeps them there, for the migration)."""
     if root is None:
         if repo_id is None:
             raise DatasetError("give a repo id or a dataset root")
         root = default_root(repo_id)
     root = Path(root)
     total = _total_episodes(root)
-    require_current_format(root)
+    if check_format:
+        require_current_format(root)
     files = sorted((root / "meta/episodes").glob("chunk-*/file-*.parquet"))
     if not files:
         return pd.DataFrame(columns=COLUMNS)

@@ -1,15 +1,18 @@
-"""Migrate a gpayn format-1 dataset to format 2, into a new folder (the source is only read).
+"""Migrate an older gpayn dataset (format 1 or 2) to the current format 3, into a new folder (the source is only
+read).
 
-Format 1 kept the grasp generator's object estimate inside ``observation.state`` (23 values) and the per-episode
-constants three times: 11 ``episode.*`` frame columns, ``meta/gpayn_episodes.parquet`` and the collection json.
-Format 2 splits the state into ``observation.state`` (robot, 20) and ``observation.environment_state`` (object
-estimate, 3), the same for the ``next.`` pair, and keeps the per-episode values once, as ``gpayn/*`` columns of
-``meta/episodes`` (``gpayn_data.metadata``). The migration rewrites parquet files column by column: every frame
-value, per-episode stat and video file is carried over unchanged (videos are copied, not re-encoded), so a
-migrated dataset holds exactly the same numbers.
+- Format 1 kept the grasp generator's object estimate inside ``observation.state`` (23 values) and the per-episode
+  constants three times: 11 ``episode.*`` frame columns, ``meta/gpayn_episodes.parquet`` and the collection json.
+  Format 2 splits the state into ``observation.state`` (robot, 20) and ``observation.environment_state`` (object
+  estimate, 3), the same for the ``next.`` pair, and keeps the per-episode values once, as ``gpayn/*`` columns of
+  ``meta/episodes`` (``gpayn_data.metadata``). That step rewrites parquet files column by column: every frame value,
+  per-episode stat and video file is carried over unchanged (videos are copied, not re-encoded).
+- Format 3 adds the Markov state's elements (the hand's 6-D orientation, the IK target's offset, the object's pose
+  in the hand frame and its height: ``envs.observation``), made by exact replay of every episode
+  (``gpayn_data.migrate_replay``; ~1 s per 600-frame episode here). The old elements are checked bit for bit.
 
     python -m gpayn_data.migrate local/004_sugar_box__superquadric \\
-        --root datasets/local/004_sugar_box__superquadric --out-root datasets/local/004_sugar_box__superquadric_v2
+        --root datasets/local/004_sugar_box__superquadric --out-root datasets/local/004_sugar_box__superquadric_v3
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import argparse
 import datetime as dt
 import json
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -47,14 +51,21 @@ SPLITS = {F.STATE: (F.STATE, F.ENV_STATE), F.NEXT_STATE: (F.NEXT_STATE, F.NEXT_E
 
 
 def upgrade_frame(frame: dict) -> dict:
-    """A frame as format 1 recorded it (e.g. in a spool left by an interrupted collection) -> format 2's frame."""
-    if F.ENV_STATE in frame or F.STATE not in frame:
-        return frame
-    out = {k: v for k, v in frame.items() if k not in LEGACY_EPISODE_KEYS and k not in SPLITS}
-    n = len(F.STATE_NAMES)
-    for key, (robot, env) in SPLITS.items():
-        out[robot], out[env] = frame[key][:n], frame[key][n:]
-    return out
+    """A frame as an older gpayn recorded it (e.g. in a spool left by an interrupted collection) -> today's frame,
+    or a ``GpaynError`` when that needs a replay: a spooled frame lacks the format-3 elements, which only the
+    episode's re-simulation gives (the spool is left on disk; finish that collection with the gpayn that started
+    it, then migrate the dataset)."""
+    if F.ENV_STATE not in frame and F.STATE in frame:  # format 1: the object estimate inside the state
+        out = {k: v for k, v in frame.items() if k not in LEGACY_EPISODE_KEYS and k not in SPLITS}
+        n = len(F.LEGACY_STATE_NAMES)
+        for key, (robot, env) in SPLITS.items():
+            out[robot], out[env] = frame[key][:n], frame[key][n:]
+        frame = out
+    if F.STATE in frame and len(frame[F.STATE]) != len(F.STATE_NAMES):
+        raise GpaynError(f"a spooled episode was recorded by an older gpayn ({len(frame[F.STATE])}-value "
+                         f"{F.STATE}, this gpayn records {len(F.STATE_NAMES)}): finish that collection with the "
+                         "gpayn that started it, then run python -m gpayn_data.migrate (the spool is kept)")
+    return frame
 
 
 def _split(values: list, n: int) -> tuple[list, list]:
@@ -141,13 +152,14 @@ def _migrate_info_and_stats(root: Path, n: int) -> None:
     info_path, stats_path = root / "meta/info.json", root / "meta/stats.json"
     info = json.loads(info_path.read_text())
     feats: dict[str, dict] = {}
-    canonical = F.dataset_features(images=False, clip=False)
+    legacy = {F.STATE: F.LEGACY_STATE_NAMES, F.NEXT_STATE: F.LEGACY_STATE_NAMES,
+              F.ENV_STATE: F.LEGACY_ENV_STATE_NAMES, F.NEXT_ENV_STATE: F.LEGACY_ENV_STATE_NAMES}
     for key, feat in info["features"].items():
         if key in LEGACY_EPISODE_KEYS:
             continue
         if key in SPLITS:
             for new in SPLITS[key]:
-                feats[new] = {**canonical[new], "shape": list(canonical[new]["shape"])}
+                feats[new] = {"dtype": "float32", "shape": [len(legacy[new])], "names": list(legacy[new])}
             continue
         feats[key] = feat
     info["features"] = feats
@@ -171,8 +183,23 @@ def _migrate_info_and_stats(root: Path, n: int) -> None:
         stats_path.write_text(json.dumps(new, indent=4))
 
 
-def migrate(root: Path, out_root: Path) -> Path:
-    """Write the format-2 copy of the format-1 dataset at ``root`` to ``out_root`` (which must not exist)."""
+def _upgrade_to_v2(tmp: Path, source: Path, total_episodes: int) -> None:
+    """Format 1 -> 2 on the copy at ``tmp`` (column splits; nothing re-simulated)."""
+    n = len(F.LEGACY_STATE_NAMES)
+    table = _legacy_table(source, total_episodes)
+    for path in sorted((tmp / "data").glob("chunk-*/file-*.parquet")):
+        _migrate_data(path, n)
+    for path in sorted((tmp / "meta/episodes").glob("chunk-*/file-*.parquet")):
+        _migrate_episodes(path, n, table)
+    _migrate_info_and_stats(tmp, n)
+    (tmp / LEGACY_EPISODES_FILE).unlink(missing_ok=True)
+
+
+def migrate(root: Path, out_root: Path, on_episode: Callable[[int], None] | None = None) -> Path:
+    """Write the current-format copy of the older gpayn dataset at ``root`` to ``out_root`` (which must not exist);
+    ``on_episode(k)`` is called as each episode is replayed."""
+    from gpayn_data.migrate_replay import upgrade_to_v3
+
     root, out_root = Path(root), Path(out_root)
     if not (root / "meta/info.json").is_file():
         raise GpaynError(f"no LeRobot dataset at {root} (meta/info.json missing)")
@@ -181,31 +208,30 @@ def migrate(root: Path, out_root: Path) -> Path:
         raise GpaynError(f"{root} is not a gpayn dataset (no meta/gpayn_collection.json)")
     if version == FORMAT_VERSION:
         raise GpaynError(f"{root} is already gpayn format {FORMAT_VERSION}; nothing to migrate")
-    if version != 1:
-        raise GpaynError(f"{root} is gpayn format {version}; this command migrates format 1")
+    if version not in (1, 2):
+        raise GpaynError(f"{root} is gpayn format {version}; this command migrates formats 1 and 2")
     if out_root.exists() or out_root.resolve() == root.resolve():
         raise GpaynError(f"{out_root} exists; choose a new --out-root (the source is never changed in place)")
     info = json.loads((root / "meta/info.json").read_text())
     state = info["features"].get(F.STATE, {})
-    if state.get("names") != F.POLICY_STATE_NAMES:
-        raise GpaynError(f"{root}: {F.STATE} names {state.get('names')} are not format 1's {F.POLICY_STATE_NAMES}")
-    n = len(F.STATE_NAMES)
-    table = _legacy_table(root, int(info["total_episodes"]))
+    if version == 1 and state.get("names") != F.LEGACY_STATE_NAMES + F.LEGACY_ENV_STATE_NAMES:
+        raise GpaynError(f"{root}: {F.STATE} names {state.get('names')} are not format 1's")
     tmp = out_root.parent / f".{out_root.name}.migrating"
     if tmp.exists():
         shutil.rmtree(tmp)
     shutil.copytree(root, tmp)
-    for path in sorted((tmp / "data").glob("chunk-*/file-*.parquet")):
-        _migrate_data(path, n)
-    for path in sorted((tmp / "meta/episodes").glob("chunk-*/file-*.parquet")):
-        _migrate_episodes(path, n, table)
-    _migrate_info_and_stats(tmp, n)
-    (tmp / LEGACY_EPISODES_FILE).unlink(missing_ok=True)
+    steps = []
+    if version == 1:
+        _upgrade_to_v2(tmp, root, int(info["total_episodes"]))
+        steps.append((1, 2))
+        write_collection(tmp, {**read_collection(tmp), "format_version": 2})
+    upgrade_to_v3(tmp, on_episode)
+    steps.append((2, 3))
     collection = read_collection(tmp)
     collection["format_version"] = FORMAT_VERSION
-    collection.setdefault("migrations", []).append(
-        {"from": version, "to": FORMAT_VERSION, "source": str(root),
-         "time": dt.datetime.now(dt.UTC).isoformat(timespec="seconds")})
+    when = dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
+    for a, b in steps:
+        collection.setdefault("migrations", []).append({"from": a, "to": b, "source": str(root), "time": when})
     write_collection(tmp, collection)
     out_root.parent.mkdir(parents=True, exist_ok=True)
     tmp.replace(out_root)
@@ -219,7 +245,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--root", type=Path, default=None, help="its directory (default datasets/<repo>)")
     ap.add_argument("--out-root", type=Path, required=True, help="directory of the migrated copy (must not exist)")
     a = ap.parse_args(argv)
-    out = migrate(a.root or default_root(a.repo), a.out_root)
+    from tqdm import tqdm
+
+    root = a.root or default_root(a.repo)
+    total = json.loads((root / "meta/info.json").read_text()).get("total_episodes") if (
+        root / "meta/info.json").is_file() else None
+    with tqdm(total=total, unit="episode", desc="replay", dynamic_ncols=True) as bar:
+        out = migrate(root, a.out_root, lambda _k: bar.update())
     print(f"migrated {a.repo} to gpayn format {FORMAT_VERSION}: {out}")  # noqa: T201 - the CLI's result
     return 0
 

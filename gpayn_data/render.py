@@ -12,6 +12,7 @@ the last one the episode's outcome.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -20,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from envs.errors import GpaynError
-from envs.observation import STATE_SPEC
+from envs.observation import RECORD_NAMES, record_index, record_vector
 
 VIEWS = ("close", "head", "both")
 WIDTH, HEIGHT = 480, 360
@@ -39,7 +40,7 @@ class StoredEpisode:
     object: str
     generator: str
     states: np.ndarray
-    """(T, 23) policy states: stored ``observation.state`` + ``observation.environment_state`` (or an eval track's)."""
+    """(T, D) records: stored ``observation.state`` + ``observation.environment_state`` (or an eval track's)."""
     actions: np.ndarray
     rewards: np.ndarray
     cause: str
@@ -54,6 +55,8 @@ class StoredEpisode:
     """What the env is built from: ``object`` itself, or the mesh file a mesh-file object was imported from."""
     object_mass: float | None = None
     """The mass [kg] of a mesh-file object (None for named objects)."""
+    state_names: tuple[str, ...] = RECORD_NAMES
+    """What the columns of ``states`` are (an older dataset stores fewer elements; replay checks those it has)."""
 
 
 def read_episode_frames(root: Path, index: int, columns: list[str] | None = None):  # noqa: ANN201 - pa.Table
@@ -91,6 +94,8 @@ def load_episode(root: Path, index: int, table=None) -> StoredEpisode:  # noqa: 
         raise GpaynError(f"{root} has episodes 0..{len(table) - 1}, not {index}")
     row = table.iloc[index]
     data = read_episode_frames(root, index, [F.STATE, F.ENV_STATE, F.ACTION, F.REWARD])
+    feats = json.loads((Path(root) / "meta/info.json").read_text())["features"]
+    names = tuple(feats[F.STATE].get("names") or ()) + tuple(feats[F.ENV_STATE].get("names") or ())
     collection = read_collection(root) or {}
     config = collection.get("config", {})
     runs = collection.get("runs", [])
@@ -98,8 +103,8 @@ def load_episode(root: Path, index: int, table=None) -> StoredEpisode:  # noqa: 
     return StoredEpisode(
         index=index, seed=int(row["seed"]), object=str(row["object"]), generator=str(row["grasp_generator"]),
         object_source=source, object_mass=mass,
-        states=F.policy_state(np.stack(data[F.STATE].to_numpy(zero_copy_only=False)),
-                              np.stack(data[F.ENV_STATE].to_numpy(zero_copy_only=False))),
+        states=F.record(np.stack(data[F.STATE].to_numpy(zero_copy_only=False)),
+                        np.stack(data[F.ENV_STATE].to_numpy(zero_copy_only=False))), state_names=names,
         actions=np.stack(data[F.ACTION].to_numpy(zero_copy_only=False)),
         rewards=data[F.REWARD].to_numpy(zero_copy_only=False).ravel(),
         cause=str(row["cause"]), success=bool(row["success"]),
@@ -135,8 +140,9 @@ def replay_env(ep: StoredEpisode):  # noqa: ANN201 - an ICubGraspEnv
 
 
 def replay(ep: StoredEpisode, on_frame: Hook | None = None, env=None) -> dict:  # noqa: ANN001
-    """Re-simulate ``ep``, calling ``on_frame(env, t, info)`` before each step and once after the last; returns the
-    final step's info. Raises ``ReplayDivergence`` at the first state that differs from the stored one.
+    """Re-simulate ``ep``, calling ``on_frame(env, t, info)`` before each step and once after the last (``info``
+    holds the env's full observation record there, ``"record"``); returns the final step's info. Raises
+    ``ReplayDivergence`` at the first state that differs from the stored one.
 
     ``env`` (from ``replay_env``) is reused and left open, so a caller replaying many episodes builds each scene
     once; without it a fresh env is made and closed."""
@@ -145,9 +151,11 @@ def replay(ep: StoredEpisode, on_frame: Hook | None = None, env=None) -> dict:  
     own = env is None
     env = replay_env(ep) if own else env
     try:
+        idx = record_index(tuple(ep.state_names))
         obs, info = env.reset(seed=ep.seed)
         for t, action in enumerate(ep.actions):
-            state = STATE_SPEC.flatten(obs)  # robot + object estimate: the 23-d state ``states`` holds
+            full = record_vector(obs)
+            state = full[idx]  # the elements ``states`` holds
             if not np.array_equal(state, ep.states[t]):
                 import mujoco
 
@@ -157,10 +165,11 @@ def replay(ep: StoredEpisode, on_frame: Hook | None = None, env=None) -> dict:  
                     f"recorded with gpayn {ep.recorded_with}, replayed with gpayn {code_version()} and mujoco "
                     f"{mujoco.__version__}")
             if on_frame is not None:
-                on_frame(env, t, {**info, "reward": float(ep.rewards[t - 1]) if t else 0.0})
+                on_frame(env, t, {**info, "reward": float(ep.rewards[t - 1]) if t else 0.0, "record": full})
             obs, _, _, _, info = env.step(action)
         if on_frame is not None:
-            on_frame(env, len(ep.actions), {**info, "reward": float(ep.rewards[-1]), "final": True})
+            on_frame(env, len(ep.actions), {**info, "reward": float(ep.rewards[-1]), "final": True,
+                                            "record": record_vector(obs)})
         return info
     finally:
         if own:

@@ -32,7 +32,7 @@ from gpayn_data import report_html as H
 from gpayn_data.inspect import info as dataset_info
 from gpayn_data.metadata import DatasetError, episodes
 
-EE_Z = F.STATE_SLICES["cartesian"].start + 2
+EE_Z = F.STATE_INDEX["cartesian.z"]
 """Index of ``cartesian.z`` (end-effector height) in ``observation.state``."""
 STRIP_FRAMES = 8
 MAX_CURVES = 6

@@ -9,6 +9,11 @@ from gpayn_policies.networks import resolve_precision
 from gpayn_policies.provenance import FRONT_MATTER_KEY, one_line, software_versions
 from gpayn_policies.train_config import TrainConfig
 
+OBS_TEXT = {"state": "42-d Markov state: hand, touch, IK target offset, object pose relative to the hand (the camera's "
+                     "stand-in) and height",
+            "proprio": "the paper's 23 non-visual inputs: proprioception + touch + object centre",
+            "vision": "23-d proprio + 2560-d CLIP/Flare"}
+
 
 def _fmt(x: object, digits: int = 2) -> str:
     return f"{x:.{digits}f}" if isinstance(x, float) and x == x else str(x)
@@ -44,7 +49,7 @@ A G-PAYN-family grasping policy for the simulated iCub right hand (gpayn), train
 |---|---|
 | method | `{cfg.method}` |
 | object / grasp generator | `{cfg.object}` / `{cfg.generator}` |
-| observations | `{cfg.obs}` ({"23-d proprioception + touch + object centre" if cfg.obs == "state" else "23-d state + 2560-d CLIP/Flare"}) |
+| observations | `{cfg.obs}` ({OBS_TEXT.get(cfg.obs, cfg.obs)}) |
 | demo dataset | {dataset_line} |
 | environment steps | {env_steps} |
 | network | 2 x {cfg.sac.hidden_sizes[0]} ReLU (actor and each critic), batch {cfg.sac.batch_size} |

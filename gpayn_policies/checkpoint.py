@@ -115,6 +115,17 @@ def load_training_state(agent: SACAgent, path: str | Path) -> dict:
     return state
 
 
+def checkpoint_obs_mode(config: dict) -> str:
+    """The observation mode a checkpoint's policy reads. Before the 42-d Markov ``state`` existed, ``state`` named
+    today's 23-d ``proprio`` inputs: such a checkpoint (its ``obs_names`` say which) evaluates in ``proprio`` mode."""
+    from envs.observation import mode_of_names
+
+    mode = config.get("obs_mode")
+    if mode == "state" and config.get("obs_names") and mode_of_names(config["obs_names"]) == "proprio":
+        return "proprio"
+    return mode
+
+
 def _norm(v: object) -> object:
     return list(v) if isinstance(v, (list, tuple)) else v
 
@@ -153,6 +164,7 @@ def from_pretrained(path: str | Path, *, device: str | torch.device = "cpu", exp
     config = json.loads(cfg_path.read_text())
     if config.get("format") != FORMAT:
         raise CheckpointError(f"{cfg_path} is not a {FORMAT} config")
+    config["obs_mode"] = checkpoint_obs_mode(config)
     for key, want in (expect or {}).items():
         have = config["sac"]["hidden_sizes"] if key == "hidden_sizes" else config.get(key)
         if _norm(have) != _norm(want):

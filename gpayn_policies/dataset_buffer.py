@@ -95,10 +95,9 @@ def load_transitions(root: str | Path | None = None, *, repo_id: str | None = No
         cols.append(F.CLIP)
     table = pq.read_table(files, columns=cols)
     order = np.argsort(_column(table, "index", np.int64), kind="stable")
-    # The stored robot state and object estimate, back in the policy's 23-d layout (as the env's observation).
-    state = F.policy_state(_column(table, F.STATE, np.float32), _column(table, F.ENV_STATE, np.float32))[order]
-    next_state = F.policy_state(_column(table, F.NEXT_STATE, np.float32),
-                                _column(table, F.NEXT_ENV_STATE, np.float32))[order]
+    # The stored robot and world state, back in the env's record layout; the mode picks its elements from it.
+    state = F.record(_column(table, F.STATE, np.float32), _column(table, F.ENV_STATE, np.float32))[order]
+    next_state = F.record(_column(table, F.NEXT_STATE, np.float32), _column(table, F.NEXT_ENV_STATE, np.float32))[order]
     action = _column(table, F.ACTION, np.float32)[order]
     reward = _column(table, F.REWARD, np.float32).reshape(-1)[order]
     done = _column(table, F.DONE, bool).reshape(-1)[order]
@@ -110,10 +109,9 @@ def load_transitions(root: str | Path | None = None, *, repo_id: str | None = No
         flare = flare_from_episode_embeddings(clip, np.r_[True, episode[1:] != episode[:-1]])
         # The next frame's Flare is the next observation's; at an episode's last frame it is its own (documented).
         nxt = np.where(last, np.arange(len(flare)), np.arange(len(flare)) + 1)
-        obs = spec.flatten({**_state_dict(state), "flare": flare})
-        next_obs = spec.flatten({**_state_dict(next_state), "flare": flare[nxt]})
+        obs, next_obs = spec.from_record(state, flare), spec.from_record(next_state, flare[nxt])
     else:
-        obs, next_obs = state, next_state
+        obs, next_obs = spec.from_record(state), spec.from_record(next_state)
     keep = np.ones(len(obs), dtype=bool)
     cause_of = _episode_causes(root)
     if cause_of is not None:
@@ -140,11 +138,6 @@ def _episode_causes(root: Path) -> dict[int, str] | None:
         log.warning("no episode causes (%s): no end frame is dropped", e)
         return None
     return {int(k): str(c) for k, c in zip(table["episode_index"], table["cause"], strict=True)}
-
-
-def _state_dict(state: np.ndarray) -> dict[str, np.ndarray]:
-    """The policy state (stored state + environment state) split back into the spec's fields."""
-    return {k: state[:, sl] for k, sl in F.STATE_SLICES.items()}
 
 
 def fill_buffer(buffer: ReplayBuffer, demos: Batch) -> None:

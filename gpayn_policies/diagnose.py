@@ -29,12 +29,13 @@ def policy_episodes(checkpoint: Path, episodes: int, seed: int) -> list[dict]:
     from envs.observation import observation_spec
     from gpayn_policies.checkpoint import from_pretrained
 
-    agent, _ = from_pretrained(checkpoint)
+    agent, config = from_pretrained(checkpoint)
     train_cfg = json.loads((Path(checkpoint) / "train_config.json").read_text())
-    spec = observation_spec("state")
-    if train_cfg.get("obs", "state") != "state":
-        raise GpaynError("diagnose runs state-observation policies only")
-    env = ICubGraspEnv(object=train_cfg["object"], grasp_generator=train_cfg["generator"], obs_mode="state",
+    mode = config.get("obs_mode", "state")
+    if mode not in ("state", "proprio"):
+        raise GpaynError("diagnose runs state or proprio observation policies only")
+    spec = observation_spec(mode)
+    env = ICubGraspEnv(object=train_cfg["object"], grasp_generator=train_cfg["generator"], obs_mode=mode,
                        max_episode_steps=train_cfg.get("max_episode_steps", 2000),
                        reward=train_cfg.get("reward", "paper"), rotation=train_cfg.get("rotation", True))
     out = []

@@ -43,6 +43,8 @@ def main(argv: list[str] | None = None) -> int:
     path = resolve(a.checkpoint)
     agent, config = from_pretrained(path)
     tc = json.loads((path / "train_config.json").read_text()) if (path / "train_config.json").is_file() else {}
+    if tc and config.get("obs_mode"):  # a pre-format-3 ``state`` checkpoint reads today's ``proprio`` inputs
+        tc["obs"] = config["obs_mode"]
     cfg = TrainConfig.from_dict({**tc, "resume": False}) if tc else None
     if cfg is None:
         raise GpaynError(f"{path} has no train_config.json: cannot tell which env to evaluate in")

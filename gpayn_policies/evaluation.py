@@ -38,8 +38,8 @@ class EvalResult:
     mean_return: float
     outcomes: list[dict] = field(default_factory=list)
     trajectories: dict[int, dict[str, np.ndarray]] = field(default_factory=dict, repr=False)
-    """Per episode seed (with ``record=True``): the 23-d ``states`` seen, the ``actions`` taken and ``rewards``,
-    what ``gpayn_data.render`` needs to replay the episode into a video."""
+    """Per episode seed (with ``record=True``): the ``states`` seen (the env's 45-d record), the ``actions`` taken and
+    ``rewards``, what ``gpayn_data.render`` needs to replay the episode into a video."""
 
     def to_dict(self, with_outcomes: bool = False) -> dict:
         d = asdict(self)
@@ -58,7 +58,7 @@ def evaluate_policy(agent: SACAgent, envs: gym.vector.VectorEnv, episodes: int, 
     is a list and the envs run in this process, renders of episode 0 (every 10th step) are appended to it.
     ``record`` keeps every episode's states, actions and rewards (``EvalResult.trajectories``; grasping env only).
     """
-    from envs.observation import STATE_SPEC
+    from envs.observation import record_vector
 
     n = envs.num_envs
     slot_episode = np.full(n, -1)
@@ -77,7 +77,7 @@ def evaluate_policy(agent: SACAgent, envs: gym.vector.VectorEnv, episodes: int, 
             action = agent.act(torch.from_numpy(flat), deterministic=True, actor=agent.policy_actor)
             action = action.cpu().numpy()
         if record:
-            states = STATE_SPEC.flatten(raw)
+            states = record_vector(raw)
             for i in np.flatnonzero(slot_episode >= 0):
                 tracks[i]["states"].append(states[i])
                 tracks[i]["actions"].append(action[i].astype(np.float32))

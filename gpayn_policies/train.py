@@ -25,7 +25,8 @@ FLAGS = {  # flag -> (config key, type, help)
                  "(004_sugar_box_mesh, ...) or a mesh file (OBJ/GLB/GLTF/STL/PLY, metres; needs --object-mass)"),
     "--object-mass": ("object_mass", float, "mass [kg] of a mesh-file --object"),
     "--generator": ("generator", str, "grasp generator: superquadric, vgn, true_pose"),
-    "--obs": ("obs", str, "observations: state (23-d) or vision (23-d + 2560-d CLIP/Flare, the paper's)"),
+    "--obs": ("obs", str, "observations: state (42-d Markov), proprio (the paper's 23 non-visual inputs) or vision "
+              "(23-d + 2560-d CLIP/Flare, the paper's)"),
     "--steps": ("steps", int, "online env steps (paper 5e6)"),
     "--eval-every": ("eval_every", int, "env steps between evaluations and checkpoints"),
     "--eval-episodes": ("eval_episodes", int, "deterministic episodes per evaluation"),

@@ -36,7 +36,10 @@ class TrainConfig:
     object_mass: float | None = None
     """Mass [kg] of a mesh-file ``object`` (a named object keeps its own unless this is given)."""
     generator: str = "superquadric"
-    obs: Literal["state", "vision"] = "vision"
+    obs: Literal["state", "proprio", "vision"] = "vision"
+    """Policy observation (``envs.observation``): "vision" (the paper's 23 + 2560 CLIP/Flare), "state" (the 42-d
+    Markov state: object pose as the camera's stand-in, IK target offset) or "proprio" (the paper's 23 non-visual
+    inputs alone, the ablation)."""
     steps: int = 5_000_000
     """Online environment steps."""
     eval_every: int = 100_000
@@ -111,8 +114,10 @@ class TrainConfig:
             check_object(self.object, self.object_mass)
             if self.object not in PROXIES and is_mesh_path(self.object):  # resumes and evaluations run from anywhere
                 self.object = str(Path(self.object).resolve())
-        if self.obs not in ("state", "vision"):
-            raise PolicyConfigError(f"obs must be 'state' or 'vision', got {self.obs!r}")
+        from envs.observation import OBS_MODES
+
+        if self.obs not in OBS_MODES:
+            raise PolicyConfigError(f"obs must be one of {', '.join(OBS_MODES)}; got {self.obs!r}")
         if self.device.startswith("cuda"):
             import torch
 
