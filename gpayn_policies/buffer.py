@@ -7,6 +7,10 @@ the buffer is full the online rows overwrite the demos first, oldest first: this
 
 Actions are stored in the scaled box [-1, 1]^A (demos too), observations as flat float vectors; ``obs_dtype`` can be
 ``torch.float16`` to halve the memory of 1M x 2583-D (CLIP + proprioception) observations; samples are float32.
+
+Two sampling options serve the core's levers (``SACConfig``): ``demo_rows`` draws a fixed number of each batch's rows
+from the kept demos (``demo_fraction``), and a buffer built with ``n_step`` > 1 returns n-step transitions, summed at
+sample time along consecutive rows (``transitions``).
 """
 
 from __future__ import annotations
@@ -35,17 +39,35 @@ class Batch:
     terminated: Tensor
     truncated: Tensor
     is_demo: Tensor
+    discount: Tensor | None = None
+    """Per-row gamma**k of n-step transitions (``reward`` sums k steps, ``next_obs`` is the state after them);
+    None: one-step rows, which the TD target discounts by gamma."""
 
     def __len__(self) -> int:
         return self.obs.shape[0]
 
     def cat(self, other: Batch) -> Batch:
-        """Rows of ``self`` followed by rows of ``other``."""
-        return Batch(*(torch.cat([getattr(self, f.name), getattr(other, f.name)]) for f in fields(Batch)))
+        """Rows of ``self`` followed by rows of ``other`` (both one-step, or both n-step)."""
+        if (self.discount is None) != (other.discount is None):
+            raise ReplayBufferError("cannot concatenate one-step rows with n-step rows")
+
+        def joined(name: str) -> Tensor | None:
+            mine = getattr(self, name)
+            return None if mine is None else torch.cat([mine, getattr(other, name)])
+
+        return Batch(*(joined(f.name) for f in fields(Batch)))
+
+
+ROW_FIELDS = ("obs", "action", "reward", "next_obs", "terminated", "truncated", "is_demo")
+"""The ``Batch`` fields a buffer stores per row, in ``add_batch``'s order (``discount`` is computed when sampling)."""
 
 
 class ReplayBuffer:
-    """Circular FIFO store of transitions on ``device``; ``sample`` draws uniformly with replacement."""
+    """Circular FIFO store of transitions on ``device``; ``sample`` draws uniformly with replacement.
+
+    ``n_step`` > 1 (with ``gamma``): every transition drawn sums the rewards of up to ``n_step`` consecutive rows
+    (``transitions``).
+    """
 
     def __init__(
         self,
@@ -55,11 +77,18 @@ class ReplayBuffer:
         device: torch.device | str = "cpu",
         obs_dtype: torch.dtype = torch.float32,
         keep_demos: bool = False,
+        n_step: int = 1,
+        gamma: float | None = None,
     ) -> None:
         if capacity <= 0 or obs_dim <= 0 or action_dim <= 0:
             raise ReplayBufferError(
                 f"capacity, obs_dim and action_dim must be > 0, got {capacity}, {obs_dim}, {action_dim}"
             )
+        if n_step < 1 or (n_step > 1 and gamma is None):
+            raise ReplayBufferError(f"n_step must be >= 1 and n_step > 1 needs gamma; got n_step={n_step}, "
+                                    f"gamma={gamma}")
+        self.n_step = n_step
+        self.gamma = gamma
         self.capacity = capacity
         self.obs_dim = obs_dim
         self.action_dim = action_dim
@@ -161,12 +190,53 @@ class ReplayBuffer:
         self._pos = self._protected + (self._pos - self._protected + n) % region
         self._size = min(self._size + n, self.capacity)
 
-    def sample(self, batch_size: int, generator: torch.Generator | None = None) -> Batch:
-        """``batch_size`` rows drawn uniformly with replacement; ``generator`` must live on the buffer's device."""
+    def sample(self, batch_size: int, generator: torch.Generator | None = None, demo_rows: int = 0) -> Batch:
+        """``batch_size`` transitions drawn uniformly with replacement; ``generator`` must live on the buffer's device.
+
+        ``demo_rows`` > 0 (a ``keep_demos`` buffer; ``demo_fraction``): exactly that many come from the kept demos and
+        the rest from the online rows, online rows first. While fewer online rows are stored than that rest, the
+        batch takes one draw per stored online row and fills up with demos, so no early online row is drawn more
+        often than it will be later: all demos before the first env step, which lets such a run learn from step 0.
+        """
         if self._size == 0:
             raise ReplayBufferError("cannot sample from an empty replay buffer")
-        idx = torch.randint(0, self._size, (batch_size,), generator=generator, device=self.device)
-        return self._gather(idx)
+        if not demo_rows:
+            return self.transitions(torch.randint(0, self._size, (batch_size,), generator=generator,
+                                                  device=self.device))
+        if not self.keep_demos or self._protected == 0 or not 0 < demo_rows <= batch_size:
+            raise ReplayBufferError(f"demo_rows={demo_rows} of {batch_size} needs 0 < demo_rows <= batch_size and a "
+                                    f"keep_demos buffer holding demos ({self._protected} kept)")
+        online = self._size - self._protected
+        n_online = min(batch_size - demo_rows, online)
+        online_idx = self._protected + torch.randint(0, max(online, 1), (n_online,), generator=generator,
+                                                     device=self.device)
+        demo_idx = torch.randint(0, self._protected, (batch_size - n_online,), generator=generator, device=self.device)
+        return self.transitions(torch.cat([online_idx, demo_idx]))
+
+    def transitions(self, idx: Tensor) -> Batch:
+        """The transitions that start at rows ``idx``: the stored rows, or with ``n_step`` > 1 their n-step sums.
+
+        An n-step transition from row i follows the rows written after it (``_successor``) for up to n - 1 more steps:
+        reward = sum_m gamma**m r_m over the k <= n steps taken, next_obs / terminated / truncated those of its last
+        row, discount = gamma**k. It stops after a terminated row (no bootstrap) or a truncated one (bootstrap from
+        the real state at the cut), and where the next row does not continue the episode. All rows advance together,
+        one vectorised step at a time; each step gathers two more (B, D) observation blocks for the continuity check
+        (measured on one CPU core, 256 rows of 2583-D observations: 14 ms at n = 3 instead of 3 ms).
+        """
+        if self.n_step == 1:
+            return self._gather(idx)
+        last, reward, discount = idx, self.reward[idx], torch.full(idx.shape, self.gamma, device=self.device)
+        going = ~(self.terminated[idx] | self.truncated[idx])
+        for _ in range(self.n_step - 1):
+            nxt, linked = self._successor(last)
+            going = going & linked
+            reward = torch.where(going, reward + discount * self.reward[nxt], reward)
+            discount = torch.where(going, discount * self.gamma, discount)
+            last = torch.where(going, nxt, last)
+            going = going & ~(self.terminated[nxt] | self.truncated[nxt])
+        return Batch(obs=self.obs[idx].float(), action=self.action[idx], reward=reward,
+                     next_obs=self.next_obs[last].float(), terminated=self.terminated[last],
+                     truncated=self.truncated[last], is_demo=self.is_demo[idx], discount=discount)
 
     def as_batch(self) -> Batch:
         """Every stored row, oldest first (a copy), e.g. to seed another buffer with ``add_batch``."""
@@ -177,13 +247,15 @@ class ReplayBuffer:
         return self._gather(idx)
 
     def extend(self, rows: Batch) -> None:
-        """``add_batch`` with the rows of a ``Batch`` (keeps their ``is_demo`` tags)."""
+        """``add_batch`` with the rows of a ``Batch`` (keeps their ``is_demo`` tags); one-step rows only."""
+        if rows.discount is not None:
+            raise ReplayBufferError("n-step samples cannot be stored; extend with one-step rows (e.g. as_batch())")
         if self.keep_demos and bool(rows.is_demo.any()) and not bool(rows.is_demo.all()):
             demo = rows.is_demo
-            self.add_batch(*(getattr(rows, f.name)[demo] for f in fields(Batch)))
-            self.add_batch(*(getattr(rows, f.name)[~demo] for f in fields(Batch)))
+            self.add_batch(*(getattr(rows, name)[demo] for name in ROW_FIELDS))
+            self.add_batch(*(getattr(rows, name)[~demo] for name in ROW_FIELDS))
             return
-        self.add_batch(*(getattr(rows, f.name) for f in fields(Batch)))
+        self.add_batch(*(getattr(rows, name) for name in ROW_FIELDS))
 
     # --- internals ------------------------------------------------------------------------------------------------
     _COLUMNS = ("obs", "next_obs", "action", "reward", "terminated", "truncated", "is_demo")
@@ -213,6 +285,23 @@ class ReplayBuffer:
             truncated=self.truncated[idx],
             is_demo=self.is_demo[idx],
         )
+
+    def _successor(self, rows: Tensor) -> tuple[Tensor, Tensor]:
+        """The row written right after each of ``rows``, and whether it continues that row's episode.
+
+        It does not when it lies past the end of the kept demo prefix (the demos never run into online rows), on the
+        write position (the ring's oldest row, or an unwritten one), in the other source (demo vs online), or when
+        its observation differs from this row's next observation: that also cuts where the loop restarted the
+        episodes after an evaluation or dropped an unlearnable end frame, and between the interleaved rows of
+        several envs.
+        """
+        protected, ring = self._protected, max(self.capacity - self._protected, 1)
+        in_prefix = rows < protected
+        nxt = torch.where(in_prefix, (rows + 1) % self.capacity, protected + (rows - protected + 1) % ring)
+        linked = torch.where(in_prefix, rows + 1 < protected, nxt != self._pos)
+        linked &= self.is_demo[nxt] == self.is_demo[rows]
+        linked &= (self.next_obs[rows] == self.obs[nxt]).all(dim=1)
+        return nxt, linked
 
     def _add_protected(self, cols: dict[str, Tensor], n: int) -> None:
         if self._size > self._protected:

@@ -96,6 +96,22 @@ class SACConfig:
     learning_starts: int = 0
     """Environment steps with uniformly random actions before the first update (the paper uses 0)."""
 
+    # --- levers on the data (issue 26; the defaults are the paper's and change nothing) ------------------------------
+    demo_fraction: float | None = None
+    """Share of every batch drawn from the demonstrations, the rest from the online rows. None (the paper's): uniform
+    over the one agent buffer, so the demos' share falls as online data arrives (to ~20 % within the CPU budget's
+    100k steps). A fraction keeps their weight fixed, as RLPD's 0.5; the demos are then never overwritten (they stay
+    the protected prefix of the agent buffer, ``keep_demos``). For methods whose demos seed the agent buffer (gpayn,
+    awac); OERLD and RLPD set their share with ``demo_batch`` / ``demo_ratio``."""
+    n_step: int = 1
+    """Rewards summed over up to n consecutive steps before bootstrapping with gamma**k (k <= n the steps taken), so
+    a sparse success reward reaches the critic n times faster. The sum stops at an episode end (terminated: no
+    bootstrap; truncated: bootstrap from the real state at the cut) and never spans two episodes, demos and online
+    rows, or the buffer's write position. 1 (the paper's): one-step TD targets."""
+    offline_updates: int = 0
+    """Gradient steps on the demonstrations alone before the first environment step (AWAC's offline phase, 25k in
+    its reference; any method that uses demos). 0 (the paper's G-PAYN): online learning from step 0."""
+
     # --- safety -----------------------------------------------------------------------------------------------------
     check_finite: bool = True
     """Raise ``NonFiniteLossError`` when a loss is NaN/inf (one host sync per update)."""
@@ -109,8 +125,18 @@ class SACConfig:
         for name in ("batch_size", "buffer_size", "train_freq", "gradient_steps", "target_update_interval",
                      "n_critics"):
             self._check_positive(name, integer=True)
-        for name in ("total_steps", "learning_starts"):
+        for name in ("total_steps", "learning_starts", "offline_updates"):
             self._check_non_negative_int(name)
+        self._check_positive("n_step", integer=True)
+        if self.demo_fraction is not None:
+            if isinstance(self.demo_fraction, bool) or not isinstance(self.demo_fraction, int | float) or not (
+                    0.0 < self.demo_fraction < 1.0):
+                raise PolicyConfigError(f"demo_fraction must be None (uniform sampling) or in (0, 1), got "
+                                        f"{self.demo_fraction!r}")
+            if not 1 <= self.demo_rows < self.batch_size:
+                raise PolicyConfigError(f"demo_fraction {self.demo_fraction} of batch_size {self.batch_size} leaves "
+                                        f"{self.demo_rows} demo rows; it must leave at least one demo and one online "
+                                        "row")
         if not 0.0 < self.gamma <= 1.0:
             raise PolicyConfigError(f"gamma must be in (0, 1], got {self.gamma}; the paper uses 0.99")
         if not 0.0 < self.tau <= 1.0:
@@ -136,6 +162,16 @@ class SACConfig:
     def resolved_target_entropy(self, action_dim: int) -> float:
         """The alpha-tuning target [nats]: ``target_entropy`` or, when None, ``-action_dim``."""
         return float(-action_dim) if self.target_entropy is None else float(self.target_entropy)
+
+    @property
+    def demo_rows(self) -> int:
+        """Demo rows of every batch under ``demo_fraction`` (round(fraction * batch_size)); 0 when it is None."""
+        return 0 if self.demo_fraction is None else round(self.demo_fraction * self.batch_size)
+
+    @property
+    def offline_steps(self) -> int:
+        """``offline_updates`` under its former name (AWAC's field before it moved into the core)."""
+        return self.offline_updates
 
     def to_dict(self) -> dict:
         """JSON-ready fields plus the method name (what checkpoints and cards store)."""

@@ -149,16 +149,16 @@ class ThreadLearner:
 
 
 # --- the process learner ------------------------------------------------------------------------------------------
-def _pack(batches: Round) -> list[tuple[list[np.ndarray], list[np.ndarray] | None]]:
-    def arrays(b: Batch) -> list[np.ndarray]:
-        return [getattr(b, f.name).numpy() for f in fields(Batch)]
+def _pack(batches: Round) -> list[tuple[list[np.ndarray | None], list[np.ndarray | None] | None]]:
+    def arrays(b: Batch) -> list[np.ndarray | None]:
+        return [None if (x := getattr(b, f.name)) is None else x.numpy() for f in fields(Batch)]
 
     return [(arrays(b), None if d is None else arrays(d)) for b, d in batches]
 
 
 def _unpack(packed: list) -> Round:
-    def batch(a: list[np.ndarray]) -> Batch:
-        return Batch(*(torch.from_numpy(x) for x in a))
+    def batch(a: list[np.ndarray | None]) -> Batch:
+        return Batch(*(None if x is None else torch.from_numpy(x) for x in a))
 
     return [(batch(b), None if d is None else batch(d)) for b, d in packed]
 

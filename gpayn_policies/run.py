@@ -47,29 +47,38 @@ class Run:
         self.dataset_info: dict = {}
         software_versions()  # pins the record to the code this process loaded (the card writes it at each save)
 
-    def _new_buffer(self) -> ReplayBuffer:
-        return ReplayBuffer(self.cfg.sac.buffer_size, self.obs_dim, self.action_dim, device=self.device,
-                            keep_demos=self.method.keep_demos)
+    def _new_buffer(self, capacity: int | None = None, keep_demos: bool | None = None) -> ReplayBuffer:
+        """The agent buffer (by default), or with ``capacity`` the separate demo buffer; both serve ``n_step``."""
+        sac = self.cfg.sac
+        capacity = sac.buffer_size if capacity is None else capacity
+        return ReplayBuffer(capacity, self.obs_dim, self.action_dim, device=self.device,
+                            keep_demos=self.method.keep_demos if keep_demos is None else keep_demos,
+                            n_step=sac.n_step, gamma=sac.gamma)
 
     # --- demonstrations -------------------------------------------------------------------------------------------
     def place_demos(self, demos: Batch, info: dict) -> None:
         """Put the dataset's transitions where the method wants them."""
         self.dataset_info = info
         if self.method.demos == "separate_buffer":
-            self.demo_buffer = ReplayBuffer(len(demos), self.obs_dim, self.action_dim, device=self.device)
+            self.demo_buffer = self._new_buffer(len(demos), keep_demos=False)
             self.demo_buffer.extend(demos)
         elif self.method.demos == "agent_buffer":
             self.buffer.extend(demos)
 
     # --- gradient steps --------------------------------------------------------------------------------------------
-    def sample(self) -> tuple[Batch, Batch | None]:
-        """One update's (batch, demo batch or None), drawn with the run's sampling RNG."""
+    def sample(self, offline: bool = False) -> tuple[Batch, Batch | None]:
+        """One update's (batch, demo batch or None), drawn with the run's sampling RNG.
+
+        ``offline`` (the ``offline_updates`` before the first env step): from the demos alone; a method with a
+        separate demo buffer then draws its online part from it too (the agent buffer only holds demos by then).
+        """
         n_demo = self.method.demo_batch_size
         demo = self.demo_buffer.sample(n_demo, self.sample_rng) if n_demo else None
-        return self.buffer.sample(self.method.online_batch_size, self.sample_rng), demo
+        source = self.demo_buffer if offline and self.demo_buffer is not None else self.buffer
+        return source.sample(self.method.online_batch_size, self.sample_rng, demo_rows=self.method.demo_rows), demo
 
-    def update(self) -> dict:
-        return self.agent.update(*self.sample())
+    def update(self, offline: bool = False) -> dict:
+        return self.agent.update(*self.sample(offline))
 
     # --- metrics ----------------------------------------------------------------------------------------------------
     def record(self, row: dict, title: str) -> None:

@@ -105,6 +105,9 @@ class TrainConfig:
             raise PolicyConfigError(f"learner must be thread or process, got {self.learner!r}")
         if self.learner_lag < 1:
             raise PolicyConfigError(f"learner_lag must be >= 1, got {self.learner_lag}")
+        if self.sac.n_step > 1 and self.num_envs > 1:  # the envs' rows interleave: no two consecutive rows chain
+            raise PolicyConfigError(f"sac.n_step {self.sac.n_step} sums consecutive buffer rows and needs num_envs 1, "
+                                    f"got {self.num_envs}")
         if self.threads is not None and self.threads < 1:
             raise PolicyConfigError(f"threads must be >= 1, got {self.threads}")
         if self.is_grasp_env:

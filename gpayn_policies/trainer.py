@@ -1,7 +1,8 @@
 """The training loop of every method, read top to bottom (CleanRL style):
 
 1. threads, envs (``num_envs`` worker processes + ``eval_envs`` evaluation processes), the run (agent, buffers);
-   the dataset's demonstrations go where the method wants them; the method's offline steps (AWAC) run;
+   the dataset's demonstrations go where the method wants them; ``sac.offline_updates`` gradient steps run on the
+   demos alone (AWAC: 25k);
 2. each step: act with the stochastic policy on all envs, send the actions to the env processes, hand the update
    round that is due to the learner (``learner.py``: it runs while the envs simulate, and the envs are driven by a
    copy of the actor refreshed from the round ``learner_lag`` rounds back when the next round is queued), then
@@ -212,7 +213,7 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
                 load_demos(run)
             for _ in tqdm(range(run.method.offline_steps), desc=f"{cfg.method} offline", unit="upd", dynamic_ncols=True,
                           disable=not run.method.offline_steps):
-                run.update()
+                run.update(offline=True)
         elif run.method.demos == "separate_buffer" or run.needs_demos:
             load_demos(run)
         last = out / "checkpoints" / "last"

@@ -31,10 +31,19 @@ def get(name: str) -> type[Method]:
     return _REGISTRY[name]
 
 
+RENAMED_KEYS = {"offline_steps": "offline_updates"}
+"""Config keys of earlier versions (config files, ``--offline-steps``, saved checkpoints) -> their current name."""
+
+
 def make_config(name: str, **fields: object) -> SACConfig:
     """The config of method ``name`` with ``fields`` set (unknown fields are an error naming the valid ones)."""
     import dataclasses
 
+    for old, new in RENAMED_KEYS.items():
+        if old in fields:
+            if new in fields:
+                raise PolicyConfigError(f"{old} is the former name of {new}; give only {new}")
+            fields[new] = fields.pop(old)
     cls = get(name).config_class
     known = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(fields) - known - {"method"})
@@ -43,7 +52,9 @@ def make_config(name: str, **fields: object) -> SACConfig:
     fields.pop("method", None)
     if "hidden_sizes" in fields:
         fields["hidden_sizes"] = tuple(fields["hidden_sizes"])  # type: ignore[arg-type]
-    return cls(**fields)  # type: ignore[arg-type]
+    cfg = cls(**fields)  # type: ignore[arg-type]
+    for_config(cfg)  # the method's own checks of the core's options
+    return cfg
 
 
 def for_config(cfg: SACConfig) -> Method:

@@ -25,7 +25,7 @@ from gpayn_policies.config import SACConfig
 from gpayn_policies.errors import PolicyConfigError
 from gpayn_policies.methods import register
 from gpayn_policies.methods.base import Method
-from gpayn_policies.methods.sac import critic_loss, critic_target
+from gpayn_policies.methods.sac import bootstrap_discount, critic_loss, critic_target
 
 if TYPE_CHECKING:
     from gpayn_policies.agent import SACAgent
@@ -54,15 +54,14 @@ class AWACConfig(SACConfig):
     """AWAC online: one gradient step per environment step (reference: d3rlpy ``fit_online`` defaults)."""
     lam: float = 0.3
     """Temperature lambda of the advantage weights softmax(A / lambda) (reference: 0.3)."""
-    offline_steps: int = 25_000
-    """Gradient steps on the demonstrations before online training starts (reference: 25k)."""
+    offline_updates: int = 25_000
+    """Gradient steps on the demonstrations before online training starts (reference: 25k; the core's lever)."""
     actor_weight_decay: float = 1e-4
     """Adam weight decay of the actor (d3rlpy 1.1.1 default used by the reference)."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
         self._check_positive("lam")
-        self._check_non_negative_int("offline_steps")
         if self.actor_weight_decay < 0:
             raise PolicyConfigError(f"actor_weight_decay must be >= 0, got {self.actor_weight_decay}")
 
@@ -75,10 +74,6 @@ class AWAC(Method):
     summary = "AWAC: offline pre-training on the demos, then online with an advantage-weighted actor"
 
     @property
-    def offline_steps(self) -> int:
-        return self.cfg.offline_steps
-
-    @property
     def actor_weight_decay(self) -> float:
         return self.cfg.actor_weight_decay
 
@@ -88,7 +83,8 @@ class AWAC(Method):
         with agent.no_grad():
             next_action = agent.actor.sample(batch.next_obs, agent.generator)
             next_q = agent.critic_target(batch.next_obs, next_action.action)
-            target = critic_target(batch.reward, batch.terminated, next_q, next_action.log_prob, 0.0, self.cfg.gamma)
+            target = critic_target(batch.reward, batch.terminated, next_q, next_action.log_prob, 0.0,
+                                   bootstrap_discount(batch, self.cfg.gamma))
             pi_action = agent.actor.sample(batch.obs, agent.generator).action
         # score the buffer actions and a policy sample with the same critic (the updated one in d3rlpy's order)
         loss_q, q_data, q = agent.critic_update(batch, target, torch.stack([batch.action, pi_action]), critic_loss)

@@ -18,6 +18,7 @@ from torch import Tensor
 
 from gpayn_policies.buffer import Batch
 from gpayn_policies.config import SACConfig
+from gpayn_policies.errors import PolicyConfigError
 
 if TYPE_CHECKING:
     from gpayn_policies.agent import SACAgent
@@ -39,6 +40,12 @@ class Method:
     def __init__(self, cfg: SACConfig) -> None:
         if not isinstance(cfg, self.config_class):
             raise TypeError(f"method {self.name!r} needs a {self.config_class.__name__}, got {type(cfg).__name__}")
+        if cfg.demo_fraction is not None and self.demos != "agent_buffer":
+            why = "uses no demonstrations" if self.demos == "none" else "draws its demo rows from a separate buffer"
+            raise PolicyConfigError(f"demo_fraction applies to methods whose demos seed the agent buffer (gpayn, "
+                                    f"awac); {self.name!r} {why}")
+        if cfg.offline_updates and self.demos == "none":
+            raise PolicyConfigError(f"offline_updates trains on demonstrations; method {self.name!r} uses none")
         self.cfg = cfg
 
     # --- data and schedule (the loop reads these) ---------------------------------------------------------------
@@ -48,8 +55,13 @@ class Method:
 
     @property
     def keep_demos(self) -> bool:
-        """Protect the demo rows of the agent buffer from being overwritten."""
-        return False
+        """Protect the demo rows of the agent buffer from being overwritten (always under ``demo_fraction``)."""
+        return self.cfg.demo_fraction is not None
+
+    @property
+    def demo_rows(self) -> int:
+        """Rows of each agent-buffer batch drawn from its kept demos (``demo_fraction``); 0: uniform over the buffer."""
+        return self.cfg.demo_rows
 
     @property
     def demo_batch_size(self) -> int:
@@ -63,8 +75,8 @@ class Method:
 
     @property
     def offline_steps(self) -> int:
-        """Gradient steps on the demonstrations alone before online training."""
-        return 0
+        """Gradient steps on the demonstrations alone before online training (``offline_updates``)."""
+        return self.cfg.offline_updates
 
     @property
     def schedule(self) -> tuple[int, int]:
@@ -77,11 +89,15 @@ class Method:
         return 0.0
 
     def describe(self) -> str:
-        """The schedule as the card states it."""
+        """The schedule as the card states it (with the core's data levers, where set)."""
         every, n = self.schedule
         text = f"{n} gradient step{'s' if n > 1 else ''} every {every} env step{'s' if every > 1 else ''}"
         if self.offline_steps:
             text = f"{self.offline_steps} offline gradient steps on the demos, then {text}"
+        if self.demo_rows:
+            text += f"; {self.demo_rows} of {self.cfg.batch_size} rows per batch from the kept demos"
+        if self.cfg.n_step > 1:
+            text += f"; {self.cfg.n_step}-step returns"
         return text
 
     # --- learning -----------------------------------------------------------------------------------------------

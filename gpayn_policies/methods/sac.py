@@ -6,6 +6,8 @@
 - alpha loss     -mean_b log(alpha) * (log pi(a~|s) + target_entropy)   (SB3 differentiates log alpha, not alpha)
 
 Only ``terminated`` stops bootstrapping: a transition cut by a time limit (``truncated``) still bootstraps from s'.
+With ``n_step`` > 1 the buffer sums r over the k <= n steps taken and gamma becomes each row's gamma**k
+(``Batch.discount``, ``bootstrap_discount``).
 Update order (SB3's ``train``): alpha step, critic step, actor step with the updated critic, Polyak (in the agent).
 G-PAYN and OERLD reuse ``SAC.update``; OERLD only overrides ``actor_objective``.
 """
@@ -29,11 +31,17 @@ if TYPE_CHECKING:
 
 # --- losses (pure functions of tensors; Q-values of an ensemble come as (n_critics, B)) ----------------------------
 def critic_target(reward: Tensor, terminated: Tensor, next_q: Tensor, next_log_prob: Tensor, alpha: Tensor | float,
-                  gamma: float) -> Tensor:
+                  gamma: float | Tensor) -> Tensor:
     """TD target (B,) from rewards, terminal flags, target-critic values (n_critics, B) at (s', a') and
-    log pi(a'|s'). Call it under ``torch.no_grad()``; ``alpha=0`` gives the entropy-free target."""
+    log pi(a'|s'). Call it under ``torch.no_grad()``; ``alpha=0`` gives the entropy-free target; ``gamma`` may be
+    per row (B,), as ``bootstrap_discount`` gives for n-step rows."""
     soft_next_value = next_q.min(dim=0).values - alpha * next_log_prob
     return reward + gamma * (1.0 - terminated.to(reward.dtype)) * soft_next_value
+
+
+def bootstrap_discount(batch: Batch, gamma: float) -> float | Tensor:
+    """The discount of the bootstrap term: ``gamma`` for one-step rows, each row's gamma**k for n-step rows."""
+    return gamma if batch.discount is None else batch.discount
 
 
 def critic_loss(q: Tensor, target: Tensor) -> Tensor:
@@ -77,7 +85,7 @@ class SAC(Method):
             next_policy = agent.actor.sample(batch.next_obs, agent.generator)
             next_q = agent.critic_target(batch.next_obs, next_policy.action)
             target = critic_target(batch.reward, batch.terminated, next_q, next_policy.log_prob,
-                                   alpha if self.cfg.backup_entropy else 0.0, self.cfg.gamma)
+                                   alpha if self.cfg.backup_entropy else 0.0, bootstrap_discount(batch, self.cfg.gamma))
         loss_q, q_data, q_pi = agent.critic_update(batch, target, policy.action, critic_loss)
         loss_pi, extra = self.actor_objective(policy, q_data, q_pi, alpha, batch, n_demo)
         agent.actor_update(loss_pi, loss_q)

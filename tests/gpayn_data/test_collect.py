@@ -65,13 +65,13 @@ def test_stock_lerobot_loads_and_frames_equal_the_env(three: Path) -> None:
         action = demo.act(obs)
         item = ds[start + t]
         np.testing.assert_allclose(item[F.STATE].numpy(), F.state_vector(obs), atol=1e-6)
-        np.testing.assert_allclose(item[F.ENV_STATE].numpy(), obs["object_center"], atol=1e-6)
+        np.testing.assert_allclose(item[F.ENV_STATE].numpy(), F.environment_state_vector(obs), atol=1e-6)
         np.testing.assert_allclose(item[F.ACTION].numpy(), action, atol=1e-7)
         obs, reward, term, trunc, step_info = env.step(action)
         assert item[F.REWARD].item() == pytest.approx(reward, abs=1e-5)
         assert bool(item[F.DONE]) == term and bool(item[F.TRUNCATED]) == trunc
         np.testing.assert_allclose(item[F.NEXT_STATE].numpy(), F.state_vector(obs), atol=1e-6)
-        np.testing.assert_allclose(item[F.NEXT_ENV_STATE].numpy(), obs["object_center"], atol=1e-6)
+        np.testing.assert_allclose(item[F.NEXT_ENV_STATE].numpy(), F.environment_state_vector(obs), atol=1e-6)
         assert item["task"] == "grasp the 004_sugar_box"
         t, done = t + 1, term or trunc
     row = table.iloc[1]

@@ -75,7 +75,7 @@ def test_inspect_prints_the_dataset_counts(state_ds: Path, capsys: pytest.Captur
     assert f"success: {ok}/{n}" in out
     row = next(line for line in out.splitlines() if "004_sugar_box" in line)
     assert re.search(rf"true_pose\s*│\s*{n}\s*│\s*{ok}\s*│", row), row
-    for text in ("observation.state", "float32", "(20,)", "observation.environment_state", "(3,)",
+    for text in ("observation.state", "float32", "(32,)", "observation.environment_state", "(13,)",
                  "next.observation.state", "next.observation.environment_state", "v3.0", "collection runs"):
         assert text in out
 

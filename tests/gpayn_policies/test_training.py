@@ -26,6 +26,7 @@ os.environ.setdefault("HF_HUB_OFFLINE", "1")
 def test_warm_start_fills_the_buffer_with_every_transition(demos: Path) -> None:
     import pyarrow.parquet as pq
 
+    from envs.observation import observation_spec
     from gpayn_data import episodes
     from gpayn_data import features as F
 
@@ -33,11 +34,11 @@ def test_warm_start_fills_the_buffer_with_every_transition(demos: Path) -> None:
     table = pq.read_table(sorted((demos / "data").glob("*/*.parquet"))).to_pandas()
     n = int(episodes(root=demos)["length"].sum())
     assert len(batch) == n == len(table)
-    buf = ReplayBuffer(n + 10, 23, 15)
+    buf = ReplayBuffer(n + 10, 42, 15)
     fill_buffer(buf, batch)
     assert len(buf) == n and buf.num_demos() == n
-    np.testing.assert_allclose(buf.obs[:n].numpy(), F.policy_state(np.stack(table[F.STATE].to_numpy()),
-                                                                   np.stack(table[F.ENV_STATE].to_numpy())))
+    record = F.record(np.stack(table[F.STATE].to_numpy()), np.stack(table[F.ENV_STATE].to_numpy()))
+    np.testing.assert_allclose(buf.obs[:n].numpy(), observation_spec("state").from_record(record))
     np.testing.assert_allclose(buf.action[:n].numpy(), np.stack(table[F.ACTION].to_numpy()))
     # next observation of a non-final frame = the following frame's observation
     np.testing.assert_allclose(buf.next_obs[0].numpy(), buf.obs[1].numpy())
@@ -51,7 +52,7 @@ def test_dataset_contract_mismatch_is_a_clear_error(demos: Path, tmp_path: Path)
     bad = tmp_path / "bad"
     shutil.copytree(demos, bad)
     info = json.loads((bad / "meta/info.json").read_text())
-    info["features"]["observation.state"]["names"] = ["x"] * 23
+    info["features"]["observation.state"]["names"] = ["x"] * 32
     info["fps"] = 10
     (bad / "meta/info.json").write_text(json.dumps(info))
     with pytest.raises(ReplayBufferError, match="fps 10.*layout"):
