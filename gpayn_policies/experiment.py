@@ -1,15 +1,17 @@
 """``python -m gpayn_policies.experiment``: the paper's Fig.-5 comparison, for one object x grasp generator or a grid.
 
 1. collect each pair's demo dataset once (or reuse it: same config and at least the budget's episodes), as a Dask
-   task, and take the demo pipeline's success rate from it;
+   task, and take the demo pipeline's success rate from it; run the pipeline once on the evaluation's own states
+   (``gpayn_policies.pipeline_eval``, another task; reused while its states and software stay the same);
 2. train every method (and ``--variant``) with every seed, one Dask task per run (``gpayn_policies/grid.py``: a
    local cluster on 127.0.0.1 with ``--parallel`` worker processes, or ``--scheduler ADDRESS``); a run with a
    checkpoint is resumed, a finished one skipped, a failed one retried once and then reported;
 3. write, per pair, ``metrics/<method>__seed<k>.csv``, ``comparison.png`` (mean success across seeds with a 95 %
    band, demo pipeline as a line), ``results.json`` (``gpayn_policies.results``), ``results.md`` /
-   ``results.html`` and ``cards/``; for a grid (``--object all``, ``--generator all`` or lists) each pair gets its
-   folder and the grid its ``grid.png`` (one panel per pair), ``grid.md`` / ``grid.html`` and one ``results.json``
-   keyed by ``"<object>__<generator>"``. Every artefact names the budget.
+   ``results.html`` (with each method minus the pipeline on the evaluation states) and ``cards/``; for a grid
+   (``--object all``, ``--generator all`` or lists) each pair gets its folder and the grid its ``grid.png`` (one
+   panel per pair), ``grid.md`` / ``grid.html`` and one ``results.json`` keyed by ``"<object>__<generator>"``.
+   Every artefact names the budget.
 
 Budgets and settings come from ``configs/experiments/<object>__<generator>.yaml`` (``cpu`` or ``paper``).
 """
@@ -150,11 +152,12 @@ def _pairs(objects: str, generators: str) -> list[tuple[str, str]]:
 
 
 def write_pair_report(folder: Path, obj: str, generator: str, labels: list[str], seeds: list[int], budget: str,
-                      dataset: dict, cmdline: str, wall_s: float, failed: dict[str, str]) -> dict:
-    """Per-pair artefacts from the run folders (metrics CSVs, cards, results.json/md/html, comparison.png)."""
-    from gpayn_policies.plots import comparison
-    from gpayn_policies.provenance import describe, read_software
-    from gpayn_policies.results import build_results, results_table
+                      dataset: dict, cmdline: str, wall_s: float, failed: dict[str, str],
+                      pipeline: dict | None = None) -> dict:
+    """Per-pair artefacts from the run folders (metrics CSVs, cards, results.json/md/html, comparison.png);
+    ``pipeline``: the demo pipeline on the evaluation states (``gpayn_policies.pipeline_eval``)."""
+    from gpayn_policies.provenance import read_software
+    from gpayn_policies.results import build_results
 
     (folder / "metrics").mkdir(parents=True, exist_ok=True)
     (folder / "cards").mkdir(exist_ok=True)
@@ -173,21 +176,76 @@ def write_pair_report(folder: Path, obj: str, generator: str, labels: list[str],
                 (folder / "cards" / f"{m}__seed{s}.md").write_text(card.read_text())
                 software.append(read_software(card))
     results = build_results(histories, dataset.get("demo_success", float("nan")),
-                            dataset.get("demo_mean_length", float("nan")), budget, software)
-    software_line = describe(results["software"], results["software_unrecorded"])
+                            dataset.get("demo_mean_length", float("nan")), budget, software, pipeline)
+    note = (f"seeds {seeds}; wall-clock {wall_s / 60:.1f} min; {dataset.get('episodes', '?')} demos; failed runs: "
+            f"{failed or 'none'}")
+    render_pair_report(folder, results, obj, generator, cmdline, note)
+    return results
+
+
+def render_pair_report(folder: Path, results: dict, obj: str, generator: str, cmdline: str, note: str) -> None:
+    """A pair's ``results.json``, ``comparison.png`` and ``results.md`` / ``results.html`` from its results;
+    ``note`` is the line under the command (seeds, wall-clock, demos, failed runs)."""
+    from gpayn_policies.plots import comparison
+    from gpayn_policies.provenance import describe
+    from gpayn_policies.results import pipeline_section, results_table
+
+    budget = results["budget"]
+    seeds = sorted({int(s) for m in results["methods"].values() for s in m["seeds"]})
+    software_line = describe(results.get("software", []), results.get("software_unrecorded", 0))
     (folder / "results.json").write_text(json.dumps(results, indent=1))
     label = "CPU budget (reduced: state obs, 2x256 nets, short runs)" if budget == "cpu" else "paper budget"
     comparison(results, folder / "comparison.png", f"{obj} / {generator}\n{label}, seeds {seeds}")
     table = results_table(results)
-    md = (f"# {obj} / {generator} — {budget} budget\n\n`{cmdline}`\n\nseeds {seeds}; wall-clock "
-          f"{wall_s / 60:.1f} min; {dataset.get('episodes', '?')} demos; failed runs: {failed or 'none'}\n\n"
-          f"{software_line}\n\n{table}\n\n![comparison](comparison.png)\n")
+    sections = [x for x in (pipeline_section(results),) if x]
+    title = f"{obj} / {generator} — {budget} budget"
+    md = (f"# {title}\n\n`{cmdline}`\n\n{note}\n\n{software_line}\n\n{table}\n\n![comparison](comparison.png)\n"
+          + _md_sections(sections))
     (folder / "results.md").write_text(md)
-    (folder / "results.html").write_text(_html(f"{obj} / {generator} — {budget} budget", cmdline, table,
-                                               folder / "comparison.png", f"seeds {seeds}; wall-clock "
-                                               f"{wall_s / 60:.1f} min; {software_line}"))
+    (folder / "results.html").write_text(_html(title, cmdline, table, folder / "comparison.png",
+                                               f"{note}; {software_line}", sections))
     print(table)
+    for heading, _, t in sections:
+        print(f"{heading}:\n{t}")
+
+
+def rewrite_pair_report(folder: Path, pipeline: dict) -> dict:
+    """Store ``pipeline`` in a pair folder's ``results.json`` and rewrite its reports from that file alone (no run
+    folders needed: committed results keep only results.json, metrics and cards); the command and note of the
+    existing ``results.md`` are kept, since they describe the runs."""
+    from gpayn_policies.results import with_pipeline
+
+    results = with_pipeline(json.loads((folder / "results.json").read_text()), pipeline)
+    md = folder / "results.md"
+    parts = md.read_text().split("\n\n") if md.is_file() else []
+    ours = len(parts) > 2 and parts[1].startswith("`")  # the header render_pair_report writes
+    cmdline, note = (parts[1].strip("`"), parts[2]) if ours else ("(not recorded)", "(not recorded)")
+    render_pair_report(folder, results, pipeline["object"], pipeline["generator"], cmdline, note)
     return results
+
+
+def _md_sections(sections: list[tuple[str, str, str]]) -> str:
+    return "".join(f"\n## {heading}\n\n" + (f"{caption}\n\n" if caption else "") + f"{table}\n"
+                   for heading, caption, table in sections)
+
+
+def pair_pipelines(pairs: list[tuple[str, str]], budgets: dict[str, dict], pair_dirs: dict[str, Path],
+                   ) -> tuple[dict[str, dict], dict[str, dict]]:
+    """Per pair, the demo pipeline entry its ``results.json`` already holds for these evaluation states and this
+    software (reused), and the ``pipeline_key`` of each pair that needs a run (``gpayn_policies.pipeline_eval``)."""
+    from gpayn_policies.pipeline_eval import is_cached, pipeline_key
+
+    have, todo = {}, {}
+    for o, g in pairs:
+        key, train = f"{o}__{g}", budgets[f"{o}__{g}"]["train"]
+        want = pipeline_key(o, g, int(train["eval_episodes"]), object_mass=train.get("object_mass"))
+        file = pair_dirs[key] / "results.json"
+        stored = json.loads(file.read_text()).get("pipeline") if file.is_file() else None
+        if is_cached(stored, want):
+            have[key] = stored
+        else:
+            todo[key] = want
+    return have, todo
 
 
 def _html_table(table: str) -> str:
@@ -196,10 +254,11 @@ def _html_table(table: str) -> str:
     return f"<table border='1'>{rows}</table>"
 
 
-def _html(title: str, cmdline: str, table: str, png: Path, note: str, extra: tuple[str, str] | None = None) -> str:
-    """A self-contained page: the table, the figure inlined, then ``extra`` (a heading and a markdown table)."""
+def _html(title: str, cmdline: str, table: str, png: Path, note: str,
+          sections: list[tuple[str, str, str]] | None = None) -> str:
+    """A self-contained page: the table, the figure inlined, then ``sections`` (heading, caption, markdown table)."""
     data = base64.b64encode(png.read_bytes()).decode()
-    more = f"<h2>{extra[0]}</h2>{_html_table(extra[1])}" if extra else ""
+    more = "".join(f"<h2>{h}</h2>" + (f"<p>{c}</p>" if c else "") + _html_table(t) for h, c, t in sections or [])
     return (f"<html><head><meta charset='utf-8'><title>{title}</title></head><body><h1>{title}</h1>"
             f"<p><code>{cmdline}</code></p><p>{note}</p>{_html_table(table)}"
             f"<img src='data:image/png;base64,{data}'/>{more}</body></html>")
@@ -215,7 +274,14 @@ def write_grid_report(out: Path, pairs: list[tuple[str, str]], results: dict[str
     import matplotlib.pyplot as plt
 
     from gpayn_policies.plots import comparison
-    from gpayn_policies.results import LAST_K, format_ci, pooled_comparison, pooled_table, reach_and_length_cells
+    from gpayn_policies.results import (
+        LAST_K,
+        format_ci,
+        pipeline_grid_section,
+        pooled_comparison,
+        pooled_table,
+        reach_and_length_cells,
+    )
 
     (out / "results.json").write_text(json.dumps(results, indent=1))
     objs = sorted({o for o, _ in pairs})
@@ -252,16 +318,16 @@ def write_grid_report(out: Path, pairs: list[tuple[str, str]], results: dict[str
                      f"{'-' if dl is None else f'{dl:.0f}'} |")
     table = "\n".join(lines)
     pooled = pooled_comparison(results)
-    extra = ("Pooled over the grid's runs", pooled_table(pooled)) if pooled else None
+    sections = [x for x in (("Pooled over the grid's runs", "", pooled_table(pooled)) if pooled else None,
+                            pipeline_grid_section(results)) if x]
     note = note or f"{len(results)} pairs; wall-clock {wall_s / 60:.1f} min; failed runs: {failed or 'none'}"
-    md = f"# Grid — {budget} budget\n\n`{cmdline}`\n\n{note}\n\n{table}\n\n![grid](grid.png)\n"
-    if extra:
-        md += f"\n## {extra[0]}\n\n{extra[1]}\n"
+    md = (f"# Grid — {budget} budget\n\n`{cmdline}`\n\n{note}\n\n{table}\n\n![grid](grid.png)\n"
+          + _md_sections(sections))
     (out / "grid.md").write_text(md)
-    (out / "grid.html").write_text(_html(f"Grid — {budget} budget", cmdline, table, out / "grid.png", note, extra))
+    (out / "grid.html").write_text(_html(f"Grid — {budget} budget", cmdline, table, out / "grid.png", note, sections))
     print(table)
-    if extra:
-        print(extra[1])
+    for _, _, t in sections:
+        print(t)
 
 
 @cli_main()
@@ -333,6 +399,7 @@ def main(argv: list[str] | None = None) -> int:
                 folder = spec.folder(pair_dirs)
                 runs.append(RunSpec(o, g, label, seed, train_config(b, method, o, g, seed, a.budget, folder,
                                                                     data_root, fields)))
+    have, todo = pair_pipelines(pairs, budgets, pair_dirs)
     gpu = a.budget == "paper"
     slots = a.parallel or max(b.get("parallel_methods", 1) for b in budgets.values())
     t0 = time.time()
@@ -350,7 +417,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{len(runs)} runs ({', '.join(labels)} x seeds {seeds} x {len(pairs)} pair{'s' * (len(pairs) > 1)}) "
               f"on {where}", flush=True)
         try:
-            outcome = run_grid(client, runs, datasets, pair_dirs, gpu, progress=lambda m: print(m, flush=True))
+            outcome = run_grid(client, runs, datasets, pair_dirs, gpu, progress=lambda m: print(m, flush=True),
+                               pipelines=todo)
         finally:
             cluster = getattr(client, "cluster", None)
             client.close()
@@ -368,8 +436,22 @@ def main(argv: list[str] | None = None) -> int:
         if "error" in outcome.datasets[key]:
             print(f"{key}: demo collection failed: {outcome.datasets[key]['error']}", file=sys.stderr)
             continue
+        pipeline = have.get(key) or outcome.pipelines.get(key)
+        if pipeline is None and a.report_only:  # the runs are on disk already; the pipeline takes ~1 min
+            from gpayn_policies.pipeline_eval import run_pipeline
+
+            pipeline = run_pipeline(todo[key])
+        if pipeline is not None and "error" in pipeline:
+            failed[f"{key}/pipeline"] = pipeline["error"]
+            pipeline = None
+        if pipeline is not None:
+            from gpayn_policies.results import describe_pipeline
+
+            print(f"{key}: demo pipeline on the evaluation states {describe_pipeline(pipeline)}"
+                  + (" (stored)" if key in have else ""))
         results[key] = write_pair_report(pair_dirs[key], o, g, labels, seeds, a.budget, outcome.datasets[key],
-                                         cmdline, wall, {k: v for k, v in failed.items() if k.startswith(key)})
+                                         cmdline, wall, {k: v for k, v in failed.items() if k.startswith(key)},
+                                         pipeline)
     if not single:
         write_grid_report(out, pairs, results, a.budget, cmdline, wall, failed)
     for name, err in failed.items():

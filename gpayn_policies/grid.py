@@ -1,11 +1,12 @@
 """The experiment grid on Dask: each (object x generator pair, method, seed) run is one task.
 
-Each pair's demo dataset is collected once, by a task that the pair's runs depend on. A run task starts the
-training CLI in a subprocess (its own torch threads, its own log) that resumes from its last checkpoint when there
-is one, so the same command again skips finished runs and continues interrupted ones; a killed driver or worker
-loses at most one evaluation interval of the runs in flight (the training process dies with its worker). A failed
-run is retried once, then reported with its error while the others go on. Paper-budget runs declare the worker
-resource ``GPU=1``, so on a mixed cluster they only land on GPU workers.
+Each pair's demo dataset is collected once, by a task that the pair's runs depend on; the demo pipeline is run
+once on the pair's evaluation states by another (``gpayn_policies.pipeline_eval``), beside the collection. A run
+task starts the training CLI in a subprocess (its own torch threads, its own log) that resumes from its last
+checkpoint when there is one, so the same command again skips finished runs and continues interrupted ones; a
+killed driver or worker loses at most one evaluation interval of the runs in flight (the training process dies with
+its worker). A failed run is retried once, then reported with its error while the others go on. Paper-budget runs
+declare the worker resource ``GPU=1``, so on a mixed cluster they only land on GPU workers.
 
 Without ``--scheduler`` a ``LocalCluster`` bound to 127.0.0.1 starts with one single-threaded worker process per
 run slot; with it, the same tasks go to that cluster (``dask scheduler`` + ``dask worker``s, dask-jobqueue, ...).
@@ -99,6 +100,13 @@ def dataset_summary(root: Path) -> dict:
             else float("nan"), "episodes": len(eps)}
 
 
+def pipeline_task(key: dict) -> dict:
+    """The demo pipeline on a pair's evaluation states (``pipeline_eval.pipeline_key``): its ``results.json`` entry."""
+    from gpayn_policies.pipeline_eval import run_pipeline
+
+    return run_pipeline(key, progress=False)
+
+
 def train_task(config: dict, run: str, dataset: dict | None = None) -> dict:
     """Train (or resume) one run through the training CLI; ``dataset`` (the collect task's result) only orders it
     after the collection. Returns the seconds it took and the env steps it trained (fewer than the run's own when it
@@ -155,18 +163,25 @@ class GridOutcome:
     done: list[RunSpec] = field(default_factory=list)
     failed: dict[RunSpec, str] = field(default_factory=dict)
     datasets: dict[str, dict] = field(default_factory=dict)
+    pipelines: dict[str, dict] = field(default_factory=dict)
+    """Per pair asked for: the demo pipeline's entry, or ``{"error": ...}``."""
 
 
 def run_grid(client, runs: list[RunSpec], datasets: dict[str, dict], pair_dirs: dict[str, Path],  # noqa: ANN001
-             gpu: bool, progress: Callable[[str], None] = print, poll_s: float = 30.0) -> GridOutcome:
-    """Submit the collections and the runs not finished yet; wait, printing progress; return the outcome.
+             gpu: bool, progress: Callable[[str], None] = print, poll_s: float = 30.0,
+             pipelines: dict[str, dict] | None = None) -> GridOutcome:
+    """Submit the collections, the demo pipelines and the runs not finished yet; wait, printing progress; return
+    the outcome.
 
-    ``datasets`` maps a pair to the ``collect_task`` arguments, ``pair_dirs`` to its output folder."""
+    ``datasets`` maps a pair to the ``collect_task`` arguments, ``pair_dirs`` to its output folder, ``pipelines`` to
+    the ``pipeline_task`` key of each pair whose pipeline entry is missing or stale (it needs no GPU)."""
     from distributed import wait
 
     outcome = GridOutcome()
     collect = {pair: client.submit(collect_task, *args.values(), key=f"collect-{pair}", retries=1, pure=False)
                for pair, args in datasets.items()}
+    pipe = {pair: client.submit(pipeline_task, key, key=f"pipeline-{pair}", retries=1, pure=False)
+            for pair, key in (pipelines or {}).items()}
     resources = {"GPU": 1} if gpu else None
     todo: dict = {}
     for spec in runs:
@@ -207,9 +222,10 @@ def run_grid(client, runs: list[RunSpec], datasets: dict[str, dict], pair_dirs: 
             eta = f", ETA {left / 60:.0f} min"
         progress(f"  runs finished {len(outcome.done) - skipped} / running {running} / queued "
                  f"{len(pending) - running} (failed {len(outcome.failed)}), {(time.time() - t0) / 60:.1f} min{eta}")
-    for pair, future in collect.items():
-        try:
-            outcome.datasets[pair] = future.result()
-        except Exception as exc:  # noqa: BLE001
-            outcome.datasets[pair] = {"error": " ".join(str(exc).split())}
+    for into, futures in ((outcome.datasets, collect), (outcome.pipelines, pipe)):
+        for pair, future in futures.items():
+            try:
+                into[pair] = future.result()
+            except Exception as exc:  # noqa: BLE001
+                into[pair] = {"error": " ".join(str(exc).split())}
     return outcome

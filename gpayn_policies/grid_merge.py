@@ -4,7 +4,8 @@ A CPU-budget grid is ~25 h of CPU here, so its pairs finish in different session
 land as separate ``docs/results/<object>__<generator>...`` folders. This command reads each folder's
 ``results.json`` (the per-pair schema of ``gpayn_policies.results``) and writes the same ``grid.png``,
 ``grid.md`` / ``grid.html`` and keyed ``results.json`` that ``experiment --object all`` writes, plus a
-``sources.md`` naming the folder each pair came from. It trains nothing and reads no run folders.
+``sources.md`` naming the folder each pair came from. It trains nothing and reads no run folders; a pair's demo
+pipeline on its evaluation states (``"pipeline"``, ``gpayn_policies.pipeline_eval``) comes along with its results.
 """
 
 from __future__ import annotations
@@ -58,6 +59,14 @@ def load_pairs(specs: list[str], configured: list[tuple[str, str]], methods: lis
     return results, sources, next(iter(budgets.values()))
 
 
+def _pipeline_cell(results: dict) -> str:
+    """``15/20, mujoco 4.2.0``, or ``-`` for a pair whose pipeline has not been run on its evaluation states."""
+    p = results.get("pipeline")
+    if p is None:
+        return "- (`python -m gpayn_policies.pipeline_eval ... --out FOLDER`)"
+    return f"{sum(p['states'])}/{len(p['states'])}, mujoco {p.get('software', {}).get('mujoco', '?')}"
+
+
 @cli_main()
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m gpayn_policies.grid_merge", description=__doc__.splitlines()[0])
@@ -84,9 +93,10 @@ def main(argv: list[str] | None = None) -> int:
     write_grid_report(a.out, pairs, results, budget, cmdline, wall_s=0.0, failed={},
                       note=f"{len(results)} of {len(pairs)} pairs, merged from separate runs (sources.md)"
                            + (f"; no results yet: {', '.join(missing)}" if missing else ""))
-    rows = "\n".join(f"| {k} | `{sources[k]}` | {', '.join(results[k]['methods'])} |" for k in results)
-    (a.out / "sources.md").write_text("# Where each pair's results come from\n\n| pair | folder | methods |\n"
-                                      f"|---|---|---|\n{rows}\n")
+    rows = "\n".join(f"| {k} | `{sources[k]}` | {', '.join(results[k]['methods'])} | {_pipeline_cell(results[k])} |"
+                     for k in results)
+    (a.out / "sources.md").write_text("# Where each pair's results come from\n\n| pair | folder | methods | demo "
+                                      f"pipeline on the evaluation states |\n|---|---|---|---|\n{rows}\n")
     print(f"wrote {a.out} ({len(results)} of {len(pairs)} pairs, {budget} budget; missing: {len(missing)})")
     return 0
 

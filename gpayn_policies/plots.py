@@ -45,7 +45,8 @@ def method_style(name: str) -> tuple[str, str]:
 
 def comparison(results: dict, path: Path, title: str, ax: plt.Axes | None = None) -> None:
     """Fig.-5-style plot from ``results.json`` content: per method the mean success across seeds with a band (the
-    95 % Student-t interval when there are several seeds, clipped to [0, 1]), the demo pipeline as a dashed line.
+    95 % Student-t interval when there are several seeds, clipped to [0, 1]), the demo pipeline as a dashed line
+    (its dataset's rate) and, when ``results`` has one, a dotted line (its rate on the evaluation states).
     With ``ax`` it draws into that panel (grids of pairs) instead of writing ``path``. The legend sits right of the
     axes: inside, it hid curves once a pair had five methods."""
     from gpayn_policies.results import t_interval
@@ -70,6 +71,10 @@ def comparison(results: dict, path: Path, title: str, ax: plt.Axes | None = None
     demo = results.get("demo_success")
     if demo is not None:
         ax.axhline(demo, color="k", ls="--", label=f"demo pipeline ({demo:.2f})")
+    states = (results.get("pipeline") or {}).get("states")
+    if states:  # the bar the curves are paired with: the same states as every evaluation
+        ax.axhline(sum(states) / len(states), color="0.45", ls=":", lw=2,
+                   label=f"demo pipeline, eval states ({sum(states)}/{len(states)})")
     ax.set(xlabel="environment steps", ylabel="success rate (deterministic eval)", ylim=(-0.02, 1.05))
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)

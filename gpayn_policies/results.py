@@ -5,13 +5,19 @@
     {"demo_success": 0.8, "demo_mean_length": 610.0, "budget": "cpu",
      "software": [{"python": "3.11.7", "cpu": "...", "mujoco": "4.2.0", ...}], "software_unrecorded": 0,
      "methods": {"gpayn": {"seeds": {"0": {"steps": [...], "success": [...], "mean_length_success": [...]}},
-                           "summary": {...}}}}
+                           "summary": {..., "vs_pipeline": {...}}}},
+     "pipeline": {"states": [1, 0, ...], "causes": [...], "lengths": [...], "success": 0.7, "object": "...",
+                  "generator": "...", "seed_base": 1000000, "episodes": 20, "software": {...}, ...}}
 
 ``mean_length_success`` is null at evaluations where no episode succeeded. Per method the summary gives the final
 success (mean and 95 % Student-t interval across seeds), the mean of each seed's last ``LAST_K`` evaluations, the
 best success, the env steps at which each seed first reached the demo pipeline's success, and the mean length of
 successful evaluation grasps over the last evaluations. ``software`` lists the distinct version sets the runs were
 trained with (``gpayn_policies.provenance``); ``software_unrecorded`` counts runs whose cards predate that record.
+
+``pipeline`` (``gpayn_policies.pipeline_eval``) is the scripted demo pipeline run once on the evaluation's own states,
+one 0/1 outcome per state in the evaluation's order; with it each summary gets ``vs_pipeline``: the method minus the
+pipeline on those same states (``pipeline_difference``).
 """
 
 from __future__ import annotations
@@ -85,16 +91,48 @@ def method_summary(seeds: dict[str, dict], demo_success: float) -> dict:
 
 
 def build_results(histories: dict[str, dict[int, list[dict]]], demo_success: float, demo_mean_length: float,
-                  budget: str, software: list[dict[str, str] | None] | None = None) -> dict:
+                  budget: str, software: list[dict[str, str] | None] | None = None,
+                  pipeline: dict | None = None) -> dict:
     """``results.json`` content from {method: {seed: metrics history}}; ``software``: the version sets the
-    runs were trained with (``gpayn_policies.provenance``): one entry per run, None where its card has no record."""
+    runs were trained with (``gpayn_policies.provenance``): one entry per run, None where its card has no record;
+    ``pipeline``: the demo pipeline on the evaluation states (``with_pipeline``)."""
     methods = {}
     for method, per_seed in histories.items():
         seeds = {str(s): seed_curve(h) for s, h in sorted(per_seed.items())}
         methods[method] = {"seeds": seeds, "summary": method_summary(seeds, demo_success)}
-    return {"demo_success": demo_success, "demo_mean_length": _finite(demo_mean_length), "budget": budget,
-            "software": distinct(software or []), "software_unrecorded": sum(e is None for e in software or []),
-            "methods": methods}
+    results = {"demo_success": demo_success, "demo_mean_length": _finite(demo_mean_length), "budget": budget,
+               "software": distinct(software or []), "software_unrecorded": sum(e is None for e in software or []),
+               "methods": methods}
+    return with_pipeline(results, pipeline)
+
+
+def pipeline_difference(seeds: dict[str, dict], pipeline: dict) -> dict | None:
+    """Method minus the demo pipeline on the same evaluation states: each seed's mean over its last ``LAST_K``
+    evaluations minus the pipeline's success on those states, with a Student-t interval across seeds (clipped to
+    [-1, 1]). The metrics keep each evaluation's rate, not its per-state outcomes, so the pairing is by state set:
+    the bar is the pipeline's score on the very states the runs were scored on, not on the dataset's demo seeds."""
+    curves = [c for c in seeds.values() if c["success"]]
+    if not curves:
+        return None
+    bar = float(np.mean(pipeline["states"]))
+    diffs = [last_k_mean(c) - bar for c in curves]
+    lo, hi = t_interval(diffs)
+    return {"pipeline_success": bar, "difference_mean": float(np.mean(diffs)),
+            "difference_ci95": (max(-1.0, lo), min(1.0, hi)), "per_seed": diffs,
+            "seeds_above": int(sum(d > 0 for d in diffs)), "seeds": len(diffs)}
+
+
+def with_pipeline(results: dict, pipeline: dict | None) -> dict:
+    """``results`` with ``pipeline`` stored and each method's ``summary["vs_pipeline"]`` (re)computed from it;
+    unchanged without one."""
+    if pipeline is None:
+        return results
+    methods = {}
+    for name, m in results["methods"].items():
+        summary = {k: v for k, v in m["summary"].items() if k != "vs_pipeline"}
+        diff = pipeline_difference(m["seeds"], pipeline)
+        methods[name] = {**m, "summary": {**summary, "vs_pipeline": diff} if diff else summary}
+    return {**results, "methods": methods, "pipeline": pipeline}
 
 
 def format_ci(summary: dict, key: str) -> str:
@@ -192,3 +230,103 @@ def pooled_table(pooled: dict[str, dict]) -> str:
         lines.append(f"| {name} | {e['runs']} | {e['pairs']} | {e[f'last{LAST_K}_mean']:.2f} [{lo:.2f}, {hi:.2f}] | "
                      f"{diff} | {pairs} |")
     return "\n".join(lines)
+
+
+# --- the demo pipeline on the evaluation states ---------------------------------------------------------------------
+def _signed(mean: float, ci: tuple[float, float], n: int) -> str:
+    return f"{mean:+.2f} [{ci[0]:+.2f}, {ci[1]:+.2f}]" if n > 1 else f"{mean:+.2f}"
+
+
+PIPELINE_COLUMNS = (f"| method | seeds | mean of last {LAST_K} | demo pipeline, same states | last {LAST_K} - pipeline "
+                    "(95 % CI across seeds) | above the pipeline |")
+
+
+def _pipeline_row(name: str, d: dict, unit: str = "seeds") -> str:
+    """One ``PIPELINE_COLUMNS`` row of a ``pipeline_difference`` (the method's mean is the bar plus the difference)."""
+    return (f"| {name} | {d['seeds']} | {d['pipeline_success'] + d['difference_mean']:.2f} | "
+            f"{d['pipeline_success']:.2f} | "
+            f"{_signed(d['difference_mean'], d['difference_ci95'], d['seeds'])} | {d['seeds_above']} of "
+            f"{d[unit]} {unit} |")
+
+
+def describe_pipeline(pipeline: dict) -> str:
+    """``14/20 (0.70) on seeds 1000000-1000019; failed states (index: cause): 1 ik_failure, ...``."""
+    n, k, lo = len(pipeline["states"]), sum(pipeline["states"]), pipeline["seed_base"]
+    fails = ", ".join(f"{i} {c}" for i, (s, c) in enumerate(zip(pipeline["states"], pipeline["causes"], strict=True))
+                      if not s)
+    return f"{k}/{n} ({k / n:.2f}) on seeds {lo}-{lo + n - 1}; failed states (index: cause): {fails or 'none'}"
+
+
+def _software_note(results: dict) -> str:
+    """Whether the pipeline ran under the runs' simulator: a MuJoCo version can change a state's outcome."""
+    from gpayn_policies.provenance import one_line
+
+    sw = results["pipeline"].get("software", {})
+    runs = {e.get("mujoco") for e in results.get("software") or []}
+    if not runs:
+        tail = "; the runs' software is not recorded, so the pairing assumes they ran under the same MuJoCo"
+    elif sw.get("mujoco") not in runs:
+        tail = f"; the runs used mujoco {', '.join(sorted(map(str, runs)))}: a state's outcome may differ"
+    else:
+        tail = ""
+    return f"The pipeline ran under {one_line(sw)}{tail}."
+
+
+def _pair_rows(results: dict, prefix: str = "") -> list[str]:
+    """``PIPELINE_COLUMNS`` rows of one pair's methods (none without a pipeline entry)."""
+    p = results.get("pipeline")
+    diffs = {name: pipeline_difference(m["seeds"], p) for name, m in results["methods"].items()} if p else {}
+    return [prefix + _pipeline_row(name, d) for name, d in diffs.items() if d]
+
+
+def pipeline_section(results: dict) -> tuple[str, str, str] | None:
+    """(heading, caption, markdown table) of one pair's methods against the pipeline on the evaluation states;
+    None without a pipeline entry."""
+    p = results.get("pipeline")
+    if p is None:
+        return None
+    caption = (f"The demo pipeline on the evaluation's own states ({p['object']} / {p['generator']}): "
+               f"{describe_pipeline(p)}. Each seed's mean of its last {LAST_K} evaluations minus the pipeline's "
+               f"success on those states; the interval is across seeds. {_software_note(results)}")
+    table = "\n".join([PIPELINE_COLUMNS, "|---|---|---|---|---|---|", *_pair_rows(results)])
+    return "Against the demo pipeline on the evaluation states", caption, table
+
+
+def pooled_pipeline(grid: dict[str, dict]) -> dict[str, dict]:
+    """Per method, ``pipeline_difference`` pooled over every run of the pairs that have a pipeline entry (runs
+    exchangeable across pairs, as ``pooled_comparison``), and in how many pairs the seeds' mean is above it."""
+    diffs: dict[str, list[float]] = {}  # method -> per run: last-k mean minus its pair's pipeline success
+    bars: dict[str, list[float]] = {}  # method -> per run: its pair's pipeline success
+    above: dict[str, list[bool]] = {}  # method -> per pair: the seeds' mean is above the pipeline
+    for r in grid.values():
+        for name, m in r["methods"].items() if r.get("pipeline") else ():
+            d = pipeline_difference(m["seeds"], r["pipeline"])
+            if d:
+                diffs.setdefault(name, []).extend(d["per_seed"])
+                bars.setdefault(name, []).extend([d["pipeline_success"]] * d["seeds"])
+                above.setdefault(name, []).append(d["difference_mean"] > 0)
+    out = {}
+    for name, x in diffs.items():
+        lo, hi = t_interval(x)
+        out[name] = {"runs": len(x), "pairs": len(above[name]), "pipeline_success": float(np.mean(bars[name])),
+                     "difference_mean": float(np.mean(x)), "difference_ci95": (max(-1.0, lo), min(1.0, hi)),
+                     "pairs_above": int(sum(above[name]))}
+    return out
+
+
+def pipeline_grid_section(grid: dict[str, dict]) -> tuple[str, str, str] | None:
+    """The grid's table against the pipeline: one row per pair and method, then one pooled row per method."""
+    pooled = pooled_pipeline(grid)
+    if not pooled:
+        return None
+    rows = ["| pair " + PIPELINE_COLUMNS.replace("| seeds |", "| seeds (runs) |"), "|---|---|---|---|---|---|---|"]
+    rows += [row for key, r in grid.items() for row in _pair_rows(r, f"| {key} ")]
+    n = sum(r.get("pipeline") is not None for r in grid.values())
+    for name, e in pooled.items():
+        as_row = {**e, "seeds": e["runs"], "seeds_above": e["pairs_above"]}
+        rows.append(f"| **pooled, {n} pairs** " + _pipeline_row(name, as_row, unit="pairs"))
+    caption = (f"Each pair's demo pipeline run once on its evaluation states ({n} of {len(grid)} pairs have it; "
+               f"`gpayn_policies.pipeline_eval`); per run the mean of its last {LAST_K} evaluations minus the "
+               "pipeline's success on those states, with a Student-t interval across seeds, and pooled over the "
+               "runs of those pairs. \"above\": seeds (pairs, pooled) whose mean is above the pipeline.")
+    return "Against the demo pipeline on the evaluation states", caption, "\n".join(rows)

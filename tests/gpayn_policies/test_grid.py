@@ -42,6 +42,7 @@ def test_a_grid_runs_every_pair_and_reports_the_failed_run(grid) -> None:
     for pair, r in results.items():
         assert r["methods"]["sac"]["seeds"]["0"]["steps"] == [20]
         assert 0.0 <= r["demo_success"] <= 1.0
+        assert len(r["pipeline"]["states"]) == 1 and r["pipeline"]["generator"] == pair.split("__")[1]  # a task too
         assert finished(out / pair / "runs" / "sac" / "seed0", 20)
         assert (out / pair / "comparison.png").is_file() and (out / pair / "results.md").is_file()
     for name in ("grid.png", "grid.md", "grid.html"):

@@ -11,11 +11,15 @@ from gpayn_policies.grid_merge import main
 from gpayn_policies.results import build_results
 
 
-def _pair(folder: Path, success: dict[str, list[float]], budget: str = "cpu", demo: float = 0.7) -> Path:
+def _pair(folder: Path, success: dict[str, list[float]], budget: str = "cpu", demo: float = 0.7,
+          pipeline: list[int] | None = None) -> Path:
     histories = {m: {s: [{"step": 10 * (i + 1), "success_rate": v, "mean_steps_to_success": 100.0 if v else None}
                          for i, v in enumerate(curve)] for s in (0, 1)} for m, curve in success.items()}
     folder.mkdir(parents=True)
-    (folder / "results.json").write_text(json.dumps(build_results(histories, demo, 610.0, budget)))
+    p = None if pipeline is None else {"object": "o", "generator": "g", "seed_base": 1_000_000, "states": pipeline,
+                                       "causes": ["success" if x else "ik_failure" for x in pipeline],
+                                       "software": {"mujoco": "4.2.0"}}
+    (folder / "results.json").write_text(json.dumps(build_results(histories, demo, 610.0, budget, pipeline=p)))
     return folder
 
 
@@ -60,3 +64,23 @@ def test_refuses_inputs_that_cannot_make_one_grid(tmp_path: Path, capsys: pytest
         err = capsys.readouterr().err
         assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
     assert not Path(out).exists()
+
+
+def test_carries_each_pairs_pipeline_and_pools_method_minus_pipeline(tmp_path: Path) -> None:
+    a = _pair(tmp_path / "004_sugar_box__superquadric", {"gpayn": [0.2, 0.6], "sac": [0.0, 0.1]}, pipeline=[1, 1, 0, 1])
+    b = _pair(tmp_path / "021_bleach_cleanser__superquadric", {"gpayn": [0.5, 0.9]}, pipeline=[1, 0])
+    c = _pair(tmp_path / "004_sugar_box__vgn", {"gpayn": [0.5, 0.5]})  # no pipeline run on its states yet
+    out = tmp_path / "grid"
+    assert main([str(a), str(b), str(c), "--out", str(out), "--methods", "gpayn"]) == 0
+    grid = json.loads((out / "results.json").read_text())
+    assert grid["004_sugar_box__superquadric"]["pipeline"]["states"] == [1, 1, 0, 1]
+    assert "pipeline" not in grid["004_sugar_box__vgn"]
+    md = (out / "grid.md").read_text()
+    assert "## Against the demo pipeline on the evaluation states" in md and "2 of 3 pairs have it" in md
+    # last-3 means (both seeds alike): 0.4 - 0.75 on the sugar box, 0.7 - 0.5 on the bleach cleanser
+    assert "| 004_sugar_box__superquadric | gpayn | 2 | 0.40 | 0.75 | -0.35 [-0.35, -0.35] | 0 of 2 seeds |" in md
+    assert "| **pooled, 2 pairs** | gpayn | 4 | 0.55 | 0.62 | -0.08 [" in md and "| 1 of 2 pairs |" in md
+    assert "sac" not in md.split("## Against the demo pipeline")[1]  # --methods applies to it too
+    assert "Against the demo pipeline on the evaluation states</h2>" in (out / "grid.html").read_text()
+    sources = (out / "sources.md").read_text()
+    assert "| 3/4, mujoco 4.2.0 |" in sources and "pipeline_eval" in sources

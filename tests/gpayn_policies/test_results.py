@@ -81,7 +81,7 @@ def test_pooled_difference_uses_only_the_pairs_both_methods_ran() -> None:
 
 
 @pytest.mark.slow
-def test_multi_seed_experiment_writes_results_for_every_seed(tmp_path: Path, monkeypatch) -> None:
+def test_multi_seed_experiment_writes_results_for_every_seed(tmp_path: Path, monkeypatch, capsys) -> None:
     from gpayn_policies.experiment import main
 
     monkeypatch.chdir(tmp_path)
@@ -100,6 +100,16 @@ def test_multi_seed_experiment_writes_results_for_every_seed(tmp_path: Path, mon
     (software,) = r["software"]  # every run of this process used the same versions: one set, named in results.md
     assert software["mujoco"] == mujoco.__version__
     assert f"software: python {software['python']}, cpu {software['cpu']}, gpayn " in (out / "results.md").read_text()
-    # the same command again skips the finished runs
+    # the demo pipeline ran once on the evaluation's states (1 episode per evaluation: 1 state), beside the runs
+    pipeline = r["pipeline"]
+    assert len(pipeline["states"]) == 1 and pipeline["seed_base"] == 1_000_000
+    assert pipeline["software"]["mujoco"] == software["mujoco"]  # (a commit landing mid-test changes "gpayn")
+    assert r["methods"]["gpayn"]["summary"]["vs_pipeline"]["seeds"] == 2
+    assert "## Against the demo pipeline on the evaluation states" in (out / "results.md").read_text()
+    # the same command again skips the finished runs and reuses the pipeline's outcomes
+    capsys.readouterr()
     assert main(argv) == 0
-    assert json.loads((out / "results.json").read_text())["methods"]["gpayn"]["seeds"]["0"]["steps"] == [20, 40]
+    again = json.loads((out / "results.json").read_text())
+    assert again["methods"]["gpayn"]["seeds"]["0"]["steps"] == [20, 40] and again["pipeline"] == pipeline
+    out_text = capsys.readouterr().out
+    assert "demo pipeline on the evaluation states" in out_text and "(stored)" in out_text  # not run again
