@@ -78,6 +78,12 @@ def run(cfg: CollectConfig) -> int:
     from gpayn_data.progress import Progress, summary_table
 
     create, rows, collection = prepare(cfg)
+    if cfg.clip:  # which CLIP makes the features: recorded, and never mixed with another's on --resume
+        from envs.perception.clip_flare import clip_identity
+        from gpayn_data.metadata import FORMAT_VERSION, claim_clip
+
+        collection = claim_clip(collection or {"format_version": FORMAT_VERSION, "config": cfg.dataset_config(),
+                                               "runs": []}, clip_identity(), cfg.root)
     done = len(rows)
     if done >= cfg.episodes and not _shards_dir(cfg).exists():
         print(f"{cfg.root}: already has {done} episodes (target {cfg.episodes}); nothing to do")

@@ -222,6 +222,8 @@ def prepare(cfg: EnrichConfig, src: Source) -> tuple[bool, list[dict], dict]:
         raise GpaynError(f"{src.root} already stores observation.clip; drop --clip (--images alone keeps its features)")
     fresh = {"format_version": src.collection.get("format_version", 1), "config": _out_config(src, cfg),
              "runs": [dict(r) for r in src.collection["runs"]]}
+    if "clip" in src.collection:  # the source's CLIP features are carried over, and so is which CLIP made them
+        fresh["clip"] = src.collection["clip"]
     collection = existing_collection(out, resume=cfg.resume, run="enrich", choose="--out-repo/--out-root")
     if collection is None:
         return True, [], fresh
@@ -237,6 +239,10 @@ def prepare(cfg: EnrichConfig, src: Source) -> tuple[bool, list[dict], dict]:
 
 
 def _check_clip_source(collection: dict, clip_source: str | None, cfg: EnrichConfig) -> None:
+    from gpayn_data.metadata import claim_clip
+
+    if cfg.clip and clip_source is not None:
+        claim_clip(collection, clip_source, cfg.out_root)  # type: ignore[arg-type]
     prev = _last_enrich(collection)
     if prev and cfg.clip and prev.get("clip_weights") not in (None, clip_source):
         raise GpaynError(f"cannot resume {cfg.out_root}: its CLIP features were made with weights "

@@ -96,6 +96,17 @@ def start_run(collection: dict | None, config: dict, episodes_before: int) -> di
     return collection
 
 
+def claim_clip(collection: dict, identity: str, root: Path | str) -> dict:
+    """Record which CLIP made the dataset's features (``envs.perception.clip_flare.clip_identity``), or refuse, in
+    one line, to add features of another CLIP to it; returns ``collection``."""
+    have = collection.get("clip")
+    if have is not None and have != identity:
+        raise DatasetError(f"{root} holds CLIP features of {have}; this run's CLIP is {identity}: features of two "
+                           "CLIPs cannot be mixed (use the same weights, e.g. GPAYN_CLIP_WEIGHTS, or a new dataset)")
+    collection["clip"] = identity
+    return collection
+
+
 def finish_run(collection: dict, status: str, episodes_after: int) -> None:
     run = collection["runs"][-1]
     run.update(finished=_now(), status=status, episodes_after=episodes_after)

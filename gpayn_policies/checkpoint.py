@@ -2,7 +2,8 @@
 
 Layout of ``<dir>/``::
 
-    model.safetensors        actor.*, critic.*, critic_target.*, log_alpha (+ actor_ema.*, the averaged actor)
+    model.safetensors        actor.*, critic.*, critic_target.*, log_alpha (+ actor_ema.*, the averaged actor;
+                             bc_actor.*, IBRL's BC actor); critic.* stacks all n_critics members (RLPD: 10)
     config.json              policy architecture + observation contract (what ``from_pretrained`` must match)
     train_config.json        the full training config (method, env, dataset repo@revision, budget, ...)
     README.md                evaluation card (``card.py``)
@@ -43,14 +44,32 @@ def _model_tensors(agent: SACAgent) -> dict[str, torch.Tensor]:
 def stored_modules(agent: SACAgent) -> list[tuple[str, torch.nn.Module]]:
     """The networks a checkpoint stores, by tensor-name prefix."""
     modules = [("actor.", agent.actor), ("critic.", agent.critic), ("critic_target.", agent.critic_target)]
-    return modules + ([("actor_ema.", agent.actor_ema)] if agent.actor_ema is not None else [])
+    modules += [("actor_ema.", agent.actor_ema)] if agent.actor_ema is not None else []
+    return modules + ([("bc_actor.", agent.bc_actor)] if agent.bc_actor is not None else [])
 
 
 def policy_config(agent: SACAgent, obs_mode: str, obs_names: list[str]) -> dict:
+    """``config.json``: the architecture, the inputs and, for a vision policy, which CLIP its features come from."""
     cfg = agent.cfg
-    return {"format": FORMAT, "format_version": FORMAT_VERSION, "obs_dim": agent.obs_dim,
-            "action_dim": agent.action_dim, "obs_mode": obs_mode, "obs_names": obs_names,
-            "sac": cfg.to_dict()}
+    out = {"format": FORMAT, "format_version": FORMAT_VERSION, "obs_dim": agent.obs_dim,
+           "action_dim": agent.action_dim, "obs_mode": obs_mode, "obs_names": obs_names, "sac": cfg.to_dict()}
+    if obs_mode == "vision":
+        from envs.perception.clip_flare import clip_identity
+
+        out["clip"] = clip_identity()
+    return out
+
+
+def check_clip(config: dict, path: Path | str) -> None:
+    """A vision policy acts on the features of the CLIP it was trained with: refuse (one line) any other."""
+    if config.get("obs_mode") != "vision" or "clip" not in config:
+        return
+    from envs.perception.clip_flare import clip_identity
+
+    here = clip_identity()
+    if config["clip"] != here:
+        raise CheckpointError(f"checkpoint {path} was trained on features of CLIP {config['clip']}; this machine's "
+                              f"CLIP is {here} (set GPAYN_CLIP_WEIGHTS to the same weights)")
 
 
 def save_pretrained(agent: SACAgent, path: str | Path, *, obs_mode: str, obs_names: list[str],

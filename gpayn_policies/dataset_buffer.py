@@ -57,6 +57,8 @@ def check_dataset(root: Path, mode: ObsMode) -> dict:
         problems.append("action names differ from the env's action layout")
     if mode == "vision" and F.CLIP not in feats:
         problems.append(f"vision training needs {F.CLIP!r} (collect with --clip)")
+    elif mode == "vision":
+        problems.extend(_clip_mismatch(root))
     stats_path = Path(root) / "meta/stats.json"
     if stats_path.is_file() and F.ACTION in feats:
         stats = json.loads(stats_path.read_text()).get(F.ACTION, {})
@@ -66,6 +68,22 @@ def check_dataset(root: Path, mode: ObsMode) -> dict:
     if problems:
         raise ReplayBufferError(f"dataset {root} does not match the env: " + "; ".join(problems))
     return info
+
+
+def _clip_mismatch(root: Path) -> list[str]:
+    """The dataset's CLIP features must come from the CLIP this run encodes its own frames with."""
+    from envs.perception.clip_flare import clip_identity
+    from gpayn_data.metadata import read_collection
+
+    made, here = (read_collection(root) or {}).get("clip"), clip_identity()
+    if made is None:
+        log.warning("%s does not record which CLIP made its features (made before gpayn recorded it); assuming %s",
+                    root, here)
+        return []
+    if made != here:
+        return [f"its CLIP features were made by {made}, this run's CLIP is {here} (set GPAYN_CLIP_WEIGHTS to the "
+                "same weights)"]
+    return []
 
 
 def _column(table: pa.Table, key: str, dtype: type | np.dtype) -> np.ndarray:

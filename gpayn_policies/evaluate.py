@@ -42,6 +42,9 @@ def main(argv: list[str] | None = None) -> int:
 
     path = resolve(a.checkpoint)
     agent, config = from_pretrained(path)
+    from gpayn_policies.checkpoint import check_clip
+
+    check_clip(config, path)
     tc = json.loads((path / "train_config.json").read_text()) if (path / "train_config.json").is_file() else {}
     if tc and config.get("obs_mode"):  # a pre-format-3 ``state`` checkpoint reads today's ``proprio`` inputs
         tc["obs"] = config["obs_mode"]

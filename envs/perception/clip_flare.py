@@ -1,16 +1,21 @@
 """CLIP ViT-B/32 image embeddings (open-clip-torch); the Flare stacking of t, t-1, t-2 is in ``flare.py``.
 
 Weights, in order: an explicit file, the ``GPAYN_CLIP_WEIGHTS`` file, the usual open_clip "openai" download
-(skipped when ``HF_HUB_OFFLINE=1`` or the hub is unreachable), else the same architecture with random weights.
-``ClipEncoder.source`` and a log warning say which one is in use. Embeddings are the projected 512-d image
-features, not L2-normalised (as the reference); images are encoded in one batched forward pass.
+(skipped when ``HF_HUB_OFFLINE=1`` or the hub is unreachable), else the same architecture with random weights drawn
+from a fixed seed (``FALLBACK_SEED``), so every process that falls back builds the same network. ``ClipEncoder.source``
+(and ``clip_identity``, which tells it without loading a model) names the CLIP: ``file:<path>#sha256=<hash>``,
+``pretrained:openai`` or ``random-init:seed=0``; datasets and checkpoints record it and refuse to mix features of two
+CLIPs. Embeddings are the projected 512-d image features, not L2-normalised (as the reference); images are encoded in
+one batched forward pass.
 """
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import os
 import socket
+from functools import cache
 from pathlib import Path
 from urllib.parse import urlparse
 
@@ -41,6 +46,35 @@ def _hub_reachable(timeout: float = 2.0) -> bool:
     return True
 
 
+FALLBACK_SEED = 0
+"""Seed of the random-init fallback: the offline CLIP is one network, the same in every process and run."""
+FALLBACK = f"random-init:seed={FALLBACK_SEED}"
+
+
+@cache
+def _file_hash(path: str, size: int, mtime_ns: int) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()[:16]
+
+
+def _file_identity(path: str) -> str:
+    st = Path(path).stat()
+    return f"file:{Path(path).resolve()}#sha256={_file_hash(str(Path(path).resolve()), st.st_size, st.st_mtime_ns)}"
+
+
+def clip_identity(weights: str | None = None) -> str:
+    """The ``source`` a ``ClipEncoder(weights)`` built here would have, without building it (a file is hashed)."""
+    path = weights or os.environ.get("GPAYN_CLIP_WEIGHTS")
+    if path:
+        if not Path(path).is_file():
+            raise FileNotFoundError(f"CLIP weights file not found: {path}")
+        return _file_identity(path)
+    return "pretrained:openai" if _hub_reachable() else FALLBACK
+
+
 def _load_model(weights: str | None) -> tuple[torch.nn.Module, str]:
     import open_clip
 
@@ -49,16 +83,19 @@ def _load_model(weights: str | None) -> tuple[torch.nn.Module, str]:
         if not Path(path).is_file():
             raise FileNotFoundError(f"CLIP weights file not found: {path}")
         model = open_clip.create_model(ARCH, pretrained=str(path))
-        return model, f"file:{path}"
+        return model, _file_identity(path)
     if _hub_reachable():
         try:
             model = open_clip.create_model(ARCH, pretrained="openai")
             return model, "pretrained:openai"
         except Exception as exc:  # noqa: BLE001 - any download failure means offline
             log.debug("open_clip download failed: %s", exc)
-    log.warning("CLIP %s: no pretrained weights reachable (set GPAYN_CLIP_WEIGHTS to a local file); using RANDOM "
-                "initialisation of the same architecture", ARCH)
-    return open_clip.create_model(ARCH, pretrained=None), "random-init"
+    log.warning("CLIP %s: no pretrained weights reachable (set GPAYN_CLIP_WEIGHTS to a local file); using a RANDOM "
+                "initialisation of the same architecture (seed %d, the same in every process)", ARCH, FALLBACK_SEED)
+    with torch.random.fork_rng(devices=[]):  # the caller's global RNG stream is left as it was
+        torch.manual_seed(FALLBACK_SEED)
+        model = open_clip.create_model(ARCH, pretrained=None)
+    return model, FALLBACK
 
 
 class ClipEncoder:
