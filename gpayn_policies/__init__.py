@@ -1,5 +1,6 @@
-"""Learning for gpayn: one SAC core and one training loop; SAC, G-PAYN, OERLD and AWAC are registered methods
-(``gpayn_policies.methods``) that differ in where demonstrations go, their update schedule and their loss."""
+"""Learning for gpayn: one SAC core and one training loop; SAC, G-PAYN, OERLD and AWAC (and, beyond the paper, RLPD
+and IBRL) are registered methods (``gpayn_policies.methods``) that differ in where demonstrations go, their update
+schedule and their loss."""
 
 from gpayn_policies import methods
 from gpayn_policies.agent import SACAgent, UpdateMetrics

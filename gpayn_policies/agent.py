@@ -5,6 +5,9 @@ A method (``gpayn_policies.methods``) composes one update from the agent's piece
 deferred critic step in the pre-update-critic order); ``update`` adds the Polyak step of the target critic and the
 finite-loss check. This class is the only place where an optimizer steps.
 
+A method may add a BC actor (IBRL: ``bc_actor``, trained by ``pretrain`` before online training, then frozen) and
+its own acting policy (``acting_policy``: what the loop and evaluation act with, ``Method.acting_module``).
+
 With ``cfg.actor_uses_updated_critic=False`` the actor sees the critic from before this update's critic step (the
 softlearning / rlkit order), and the critic steps after the actor's backward pass; this saves one observation
 projection per update. Speed: the twin critic runs as one batched matmul per layer, the actor loss back-propagates
@@ -26,6 +29,9 @@ from gpayn_policies.config import SACConfig
 from gpayn_policies.errors import NonFiniteLossError
 from gpayn_policies.methods import for_config
 from gpayn_policies.networks import MATMUL_DTYPES, SquashedGaussianActor, TwinCritic, resolve_precision
+
+Policy = torch.nn.Module
+"""An acting policy: any module with ``act(obs, deterministic, generator)`` (the actor, or e.g. IBRL's proposals)."""
 
 
 class UpdateMetrics(Mapping[str, float]):
@@ -104,6 +110,15 @@ class SACAgent:
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.actor_ema = copy.deepcopy(self.actor).requires_grad_(False) if cfg.actor_ema_tau > 0 else None
         """The averaged actor (``cfg.actor_ema_tau``), or None."""
+        self.bc_actor = self.method.make_bc_actor(obs_dim, action_dim, init_rng, matmul_dtype)
+        """The method's behaviour-cloned actor (IBRL), or None."""
+        if self.bc_actor is not None:
+            self.bc_actor.to(self.device)
+            self.bc_optimizer = _adam(list(self.bc_actor.parameters()), self.method.bc_lr, self.device)
+        self.acting_policy: Policy = self.method.acting_module(self, self.actor)
+        """What the training loop acts with (the learner keeps an acting copy of it): the actor for most methods."""
+        self._evaluation_policy: Policy = self.method.acting_module(
+            self, self.actor_ema if self.actor_ema is not None else self.actor)
 
         self.log_alpha = torch.tensor(math.log(cfg.initial_alpha), device=self.device, requires_grad=True)
         self.target_entropy = cfg.resolved_target_entropy(action_dim)
@@ -119,30 +134,32 @@ class SACAgent:
         return float(self.log_alpha.detach().exp())
 
     @property
-    def policy_actor(self) -> SquashedGaussianActor:
-        """The actor evaluation and deployment act with: the averaged one when configured, else the online one."""
-        return self.actor_ema if self.actor_ema is not None else self.actor
+    def policy_actor(self) -> Policy:
+        """The policy evaluation and deployment act with: built around the averaged actor when configured, else the
+        online one (the actor itself for every method without its own acting rule)."""
+        return self._evaluation_policy
 
     @torch.inference_mode()
-    def act(self, obs: Tensor, deterministic: bool = False, *, actor: SquashedGaussianActor | None = None,
+    def act(self, obs: Tensor, deterministic: bool = False, *, actor: Policy | None = None,
             generator: torch.Generator | None = None) -> Tensor:
         """Action(s) in [-1, 1]^A for obs (D,) or (B, D): tanh(mu) if ``deterministic`` else a policy sample.
 
         The sample skips the log-prob (acting needs none), which halves the cost of a batch-1 call; it draws the same
         noise from ``generator`` (default ``self.generator``) as ``actor.sample`` would. ``actor`` replaces
-        ``self.actor`` (the training loop acts with a copy while the learner thread updates the original).
+        ``self.acting_policy`` (the training loop acts with a copy while the learner updates the original); a
+        method's own policy (IBRL) decides the action by its rule.
         """
         obs = torch.as_tensor(obs, dtype=torch.float32, device=self.device)
         batched = obs.unsqueeze(0) if obs.ndim == 1 else obs
-        mu, log_std = (actor or self.actor)(batched)
-        if deterministic:
-            action = torch.tanh(mu)
-        else:
-            eps = torch.randn(mu.shape, generator=generator or self.generator, device=mu.device, dtype=mu.dtype)
-            action = torch.tanh(mu + log_std.exp() * eps)
+        policy = actor if actor is not None else self.acting_policy
+        action = policy.act(batched, deterministic, generator or self.generator)
         return action[0] if obs.ndim == 1 else action
 
     # --- learning -------------------------------------------------------------------------------------------------
+    def pretrain(self, batch: Batch) -> UpdateMetrics:
+        """One pretraining step of the method on demo rows (IBRL: a BC step of ``bc_actor``); returns metrics."""
+        return UpdateMetrics(self.method.pretrain(self, batch))
+
     def update(self, batch: Batch, demo_batch: Batch | None = None) -> UpdateMetrics:
         """One gradient step of the method on ``batch`` (+ ``demo_batch`` rows for OERLD); returns metrics."""
         metrics = self.method.update(self, batch, demo_batch)
@@ -186,6 +203,19 @@ class SACAgent:
         q_actions = self.critic.q_from_features(features.detach(), actions, detach_params=True)
         return loss_fn(q, target), q.detach(), q_actions
 
+    def critic_step(self, batch: Batch, target: Tensor,
+                    loss_fn: Callable[[Tensor, Tensor], Tensor]) -> tuple[Tensor, Tensor]:
+        """A critic-only step (no actor step follows; RLPD's critic steps between actor steps); returns the loss and
+        the pre-step Q(s, a) (detached)."""
+        q = self.critic(batch.obs, batch.action)
+        loss = loss_fn(q, target)
+        self._step(self.critic_optimizer, loss)
+        return loss, q.detach()
+
+    def bc_step(self, loss: Tensor) -> None:
+        """One Adam step on the BC actor."""
+        self._step(self.bc_optimizer, loss)
+
     def actor_update(self, actor_loss: Tensor, critic_loss: Tensor) -> None:
         """One Adam step on the actor (then on the critic, when its step was deferred by ``critic_update``)."""
         self._step(self.actor_optimizer, actor_loss)
@@ -212,12 +242,15 @@ class SACAgent:
         """Everything an exact resume needs (networks, optimizers, temperature, counters, sampling RNG).
 
         Like ``torch`` state dicts, the tensors are references to the live state: save (or deep-copy) before updating.
+        A BC actor's optimizer is left out: it trains before the first env step and never after (IBRL freezes it), so
+        no checkpoint is ever taken while it trains.
         """
         return {
             "actor": self.actor.state_dict(),
             "critic": self.critic.state_dict(),
             "critic_target": self.critic_target.state_dict(),
             **({"actor_ema": self.actor_ema.state_dict()} if self.actor_ema is not None else {}),
+            **({"bc_actor": self.bc_actor.state_dict()} if self.bc_actor is not None else {}),
             "log_alpha": self.log_alpha.detach().clone(),
             "actor_optimizer": self.actor_optimizer.state_dict(),
             "critic_optimizer": self.critic_optimizer.state_dict(),
@@ -232,6 +265,8 @@ class SACAgent:
         self.critic_target.load_state_dict(state["critic_target"])
         if self.actor_ema is not None:
             self.actor_ema.load_state_dict(state["actor_ema"])
+        if self.bc_actor is not None:
+            self.bc_actor.load_state_dict(state["bc_actor"])
         with torch.no_grad():
             self.log_alpha.copy_(state["log_alpha"])
         self.actor_optimizer.load_state_dict(state["actor_optimizer"])

@@ -93,8 +93,9 @@ class _Ring:
 
 
 def _vector_backed_copy(actor: torch.nn.Module) -> tuple[torch.nn.Module, Tensor]:
-    """An ``acting_copy`` of ``actor`` whose parameters are views into one flat vector (returned with it), so that
-    copying a snapshot into the vector refreshes the copy in one call."""
+    """An ``acting_copy`` of ``actor`` (the agent's ``acting_policy``: its actor, or IBRL's actor + BC actor + target
+    critics) whose parameters are views into one flat vector (returned with it), so that copying a snapshot into the
+    vector refreshes the copy in one call."""
     copy_ = acting_copy(actor)
     vector = parameters_to_vector(copy_.parameters()).detach().clone()
     vector_to_parameters(vector, copy_.parameters())
@@ -115,14 +116,14 @@ class ThreadLearner:
 
     def attach(self, agent: SACAgent) -> None:
         self.agent = agent
-        self.acting_actor, self._acting_vector = _vector_backed_copy(agent.actor)
+        self.acting_actor, self._acting_vector = _vector_backed_copy(agent.acting_policy)
         self._slots = [self._acting_vector.clone() for _ in range(self._ring.lag)]
 
     def _timed_round(self, batches: Round, slot: int) -> dict:
         tic = time.perf_counter()
         metrics = _run_round(self.agent, batches)
         with torch.no_grad():
-            self._slots[slot].copy_(parameters_to_vector(self.agent.actor.parameters()))
+            self._slots[slot].copy_(parameters_to_vector(self.agent.acting_policy.parameters()))
         self.busy_s += time.perf_counter() - tic
         return metrics
 
@@ -201,7 +202,7 @@ def _serve(conn, threads: int) -> None:  # noqa: ANN001 - a Connection
             slot, packed = payload
             metrics = _run_round(agent, _unpack(packed))
             with torch.no_grad():
-                slots[slot].copy_(parameters_to_vector(agent.actor.parameters()))
+                slots[slot].copy_(parameters_to_vector(agent.acting_policy.parameters()))
             conn.send(("done", ({k: float(v) for k, v in dict(metrics).items()}, time.perf_counter() - tic)))
         except NonFiniteLossError as exc:
             conn.send(("nonfinite", (exc.losses, exc.update)))
@@ -243,7 +244,7 @@ class ProcessLearner:
     def attach(self, agent: SACAgent) -> None:
         """Give the process ``agent``'s current state (after demonstrations, offline steps or a restore)."""
         self.agent = agent
-        self.acting_actor, self._acting_vector = _vector_backed_copy(agent.actor)
+        self.acting_actor, self._acting_vector = _vector_backed_copy(agent.acting_policy)
         # the slots the process writes each round's actor into (shared memory; read only once that round is done)
         self._slots = [self._acting_vector.clone().share_memory_() for _ in range(self._ring.lag)]
         spec = pickle.dumps((type(agent.method), agent.obs_dim, agent.action_dim, agent.cfg, _state_bytes(agent)))

@@ -1,4 +1,5 @@
-"""Networks of the SAC core: an MLP, the squashed-Gaussian actor and a vectorised twin critic. No training logic.
+"""Networks of the SAC core: an MLP, the squashed-Gaussian actor, a BC actor (IBRL) and a vectorised critic ensemble
+(two members by default; RLPD's ten). No training logic.
 
 Sizes and initialisation follow the reference (SB3 SAC ``MlpPolicy`` with ``net_arch=[1024, 1024]``): ReLU MLPs,
 PyTorch's default ``nn.Linear`` init U(-1/sqrt(fan_in), 1/sqrt(fan_in)) for weights and biases, a state-dependent
@@ -96,18 +97,22 @@ class MLP(nn.Sequential):
                              for m in self if isinstance(m, nn.Linear)]
         self.mixed_precision = any(dt != torch.float32 for dt in self.layer_dtypes)
 
-    def forward(self, x: Tensor) -> Tensor:
+    def forward(self, x: Tensor, dropout: float = 0.0, generator: torch.Generator | None = None) -> Tensor:
         """The plain ``nn.Sequential`` forward, or (mixed precision) each Linear in its layer's dtype; the output is
-        in the last layer's dtype (a bf16 trunk feeds its head, which casts back)."""
-        if not self.mixed_precision:
+        in the last layer's dtype (a bf16 trunk feeds its head, which casts back). ``dropout`` > 0 zeroes each
+        hidden unit with that probability (masks drawn from ``generator``) and scales the rest by 1 / (1 - p)."""
+        if not self.mixed_precision and not dropout:
             return super().forward(x)
         dtypes = iter(self.layer_dtypes)
         for layer in self:
             if isinstance(layer, nn.Linear):
                 dt = next(dtypes)
-                x = F.linear(x.to(dt), layer.weight.to(dt), layer.bias.to(dt))
+                x = F.linear(x.to(dt), layer.weight.to(dt), layer.bias.to(dt)) if self.mixed_precision else layer(x)
             else:
                 x = layer(x)
+                if dropout:
+                    keep = torch.rand(x.shape, generator=generator, device=x.device) >= dropout
+                    x = x * keep.to(x.dtype) / (1.0 - dropout)
         return x
 
 
@@ -119,6 +124,9 @@ def acting_copy(module: nn.Module) -> nn.Module:
         if isinstance(m, MLP):
             m.layer_dtypes = [torch.float32] * len(m.layer_dtypes)
             m.mixed_precision = False
+        elif isinstance(m, TwinCritic):  # a critic inside an acting policy (IBRL scores its proposals)
+            m.in_dtype = torch.float32
+            m.layer_dtypes = [torch.float32] * len(m.layer_dtypes)
     return out
 
 
@@ -195,6 +203,40 @@ class SquashedGaussianActor(nn.Module):
         mu, _ = self(obs)
         return torch.tanh(mu)
 
+    def act(self, obs: Tensor, deterministic: bool, generator: torch.Generator | None) -> Tensor:
+        """Actions for obs (B, D) without log-probs: tanh(mu) if ``deterministic``, else tanh(mu + sigma * eps) with
+        the noise ``sample`` would draw from ``generator``. Every acting policy has this method (``SACAgent.act``)."""
+        mu, log_std = self(obs)
+        if deterministic:
+            return torch.tanh(mu)
+        eps = torch.randn(mu.shape, generator=generator, device=mu.device, dtype=mu.dtype)
+        return torch.tanh(mu + log_std.exp() * eps)
+
+
+class BCActor(nn.Module):
+    """A deterministic policy a = tanh(MLP(obs)) for behaviour cloning (IBRL's imitation actor, ``methods/ibrl.py``).
+
+    As IBRL's state-based BC policy: ReLU hidden layers, dropout after each while it trains, a tanh output in the
+    scaled action box. ``forward(obs)`` is the dropout-free action that acting and TD targets use.
+    """
+
+    def __init__(self, obs_dim: int, action_dim: int, hidden_sizes: Sequence[int], dropout: float = 0.0,
+                 generator: torch.Generator | None = None, matmul_dtype: torch.dtype = torch.float32) -> None:
+        super().__init__()
+        self.action_dim = action_dim
+        self.dropout = dropout
+        self.trunk = MLP(obs_dim, hidden_sizes, action_dim, generator=generator, matmul_dtype=matmul_dtype)
+
+    def forward(self, obs: Tensor, generator: torch.Generator | None = None) -> Tensor:
+        """tanh(MLP(obs)), (B, A); with ``generator`` (training) hidden units drop out with masks drawn from it."""
+        if generator is None:
+            return torch.tanh(self.trunk(obs).float())
+        return torch.tanh(self.trunk(obs, self.dropout, generator).float())
+
+    def act(self, obs: Tensor, deterministic: bool, generator: torch.Generator | None) -> Tensor:
+        """The BC action (deterministic either way)."""
+        return self(obs)
+
 
 class TwinCritic(nn.Module):
     """``n_critics`` Q-MLPs on concat(obs, action), evaluated together with batched matmuls.
@@ -203,7 +245,9 @@ class TwinCritic(nn.Module):
     member 1 ``qf2``); the weights of all members are stacked on a leading axis so one ``baddbmm`` runs a layer for
     every member. The first layer is split into an observation part and an action part. That is the same function,
     and it lets the actor loss back-propagate into the (small) action part only (``detach_params=True``) instead of
-    through the whole (obs + action)-wide first layer.
+    through the whole (obs + action)-wide first layer. Any ``n_critics`` works the same way (RLPD's ensemble of 10:
+    one ``baddbmm`` of 10 members per layer, no Python loop); ``members`` evaluates a subset only (a random subset's
+    TD target runs 2 of 10 members, not 10).
     """
 
     def __init__(
@@ -242,32 +286,41 @@ class TwinCritic(nn.Module):
             self.norm_scales = nn.ParameterList(nn.Parameter(torch.ones(n_critics, 1, h)) for h in hidden_sizes)
             self.norm_shifts = nn.ParameterList(nn.Parameter(torch.zeros(n_critics, 1, h)) for h in hidden_sizes)
 
-    def forward(self, obs: Tensor, action: Tensor, *, detach_params: bool = False) -> Tensor:
-        """Q-values of every member, shape (n_critics, *action.shape[:-1]).
+    def forward(self, obs: Tensor, action: Tensor, *, detach_params: bool = False,
+                members: Tensor | None = None) -> Tensor:
+        """Q-values of every member, shape (n_critics, *action.shape[:-1]), or of the ``members`` (M,) given.
 
         ``obs`` is (B, D); ``action`` is (B, A) or (K, B, A) for K action sets scored on the same observations (the
         observation part of the first layer is computed once). ``detach_params=True`` treats the critic as a fixed
-        function: gradients reach ``action`` but no critic parameter.
+        function: gradients reach ``action`` but no critic parameter. ``members`` (member indices) runs only those
+        members, in that order: row j of the result is member ``members[j]``.
         """
-        return self.q_from_features(self.obs_features(obs, detach_params=detach_params), action,
-                                    detach_params=detach_params)
+        return self.q_from_features(self.obs_features(obs, detach_params=detach_params, members=members), action,
+                                    detach_params=detach_params, members=members)
 
-    def obs_features(self, obs: Tensor, *, detach_params: bool = False) -> Tensor:
-        """Observation part of the first layer plus its bias, (n_critics, B, H1); the expensive, action-free part."""
-        weight, bias = self.in_obs, self.in_bias
-        if detach_params:
-            weight, bias = weight.detach(), bias.detach()
+    @staticmethod
+    def _param(p: Tensor, detach: bool, members: Tensor | None) -> Tensor:
+        if members is not None:
+            p = p.index_select(0, members)
+        return p.detach() if detach else p
+
+    def obs_features(self, obs: Tensor, *, detach_params: bool = False, members: Tensor | None = None) -> Tensor:
+        """Observation part of the first layer plus its bias, (n_critics or M, B, H1); the expensive, action-free
+        part."""
+        weight = self._param(self.in_obs, detach_params, members)
+        bias = self._param(self.in_bias, detach_params, members)
         dt = self.in_dtype
-        return torch.baddbmm(bias.to(dt), obs.to(dt).expand(self.n_critics, *obs.shape), weight.to(dt))
+        return torch.baddbmm(bias.to(dt), obs.to(dt).expand(weight.shape[0], *obs.shape), weight.to(dt))
 
-    def q_from_features(self, obs_features: Tensor, action: Tensor, *, detach_params: bool = False) -> Tensor:
-        """Finish ``forward`` from ``obs_features`` for actions (B, A) or (K, B, A)."""
+    def q_from_features(self, obs_features: Tensor, action: Tensor, *, detach_params: bool = False,
+                        members: Tensor | None = None) -> Tensor:
+        """Finish ``forward`` from ``obs_features`` (of the same ``members``) for actions (B, A) or (K, B, A)."""
         n, batch, width = obs_features.shape
         lead = action.shape[:-1]
         n_sets = action.numel() // (batch * action.shape[-1])
 
         def param(p: Tensor) -> Tensor:
-            return p.detach() if detach_params else p
+            return self._param(p, detach_params, members)
 
         h = obs_features
         if n_sets > 1:

@@ -80,6 +80,11 @@ class Run:
     def update(self, offline: bool = False) -> dict:
         return self.agent.update(*self.sample(offline))
 
+    def pretrain(self) -> dict:
+        """One of the method's pretraining steps (IBRL's BC) on ``batch_size`` demo rows."""
+        source = self.demo_buffer if self.demo_buffer is not None else self.buffer
+        return self.agent.pretrain(source.sample(self.cfg.sac.batch_size, self.sample_rng))
+
     # --- metrics ----------------------------------------------------------------------------------------------------
     def record(self, row: dict, title: str) -> None:
         self.history.append(row)

@@ -1,4 +1,4 @@
-"""``python -m gpayn_policies.train``: train SAC, G-PAYN, OERLD or AWAC on the simulated iCub grasping task.
+"""``python -m gpayn_policies.train``: train SAC, G-PAYN, OERLD, AWAC, RLPD or IBRL on the simulated iCub grasping task.
 
 Flags override a ``--config FILE`` (YAML/JSON with the same keys, plus a ``sac:`` section for the SAC core), which
 overrides the paper defaults. Checkpoints go to ``OUTPUT/checkpoints/<step>/`` with ``OUTPUT/checkpoints/last``.

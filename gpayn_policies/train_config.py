@@ -21,7 +21,7 @@ Budget = Literal["paper", "cpu", "custom"]
 @dataclass
 class TrainConfig:
     method: str = "gpayn"
-    """Registered method (``gpayn_policies.methods.available()``): sac, gpayn, oerld, awac."""
+    """Registered method (``gpayn_policies.methods.available()``): sac, gpayn, oerld, awac, rlpd, ibrl."""
     env: str = "gpayn/ICubGrasp-v0"
     """Gymnasium env id. The iCub grasping env by default; any Box-observation/Box-action id (e.g. Pendulum-v1) runs
     through the same loop (actions rescaled from [-1, 1]), which is how the SAC core is checked on a known task."""

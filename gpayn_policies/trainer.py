@@ -1,8 +1,8 @@
 """The training loop of every method, read top to bottom (CleanRL style):
 
 1. threads, envs (``num_envs`` worker processes + ``eval_envs`` evaluation processes), the run (agent, buffers);
-   the dataset's demonstrations go where the method wants them; ``sac.offline_updates`` gradient steps run on the
-   demos alone (AWAC: 25k);
+   the dataset's demonstrations go where the method wants them; the method's pretraining steps (IBRL's BC actor)
+   and ``sac.offline_updates`` gradient steps run on the demos alone (AWAC: 25k);
 2. each step: act with the stochastic policy on all envs, send the actions to the env processes, hand the update
    round that is due to the learner (``learner.py``: it runs while the envs simulate, and the envs are driven by a
    copy of the actor refreshed from the round ``learner_lag`` rounds back when the next round is queued), then
@@ -150,6 +150,19 @@ def _demo_success(root: Path) -> float | None:
         return None
 
 
+def pretrain(run: Run) -> None:
+    """The method's pretraining steps on the demos (IBRL: BC of its proposal actor), with the loss logged."""
+    steps = run.method.pretrain_steps
+    first = last = None
+    for _ in tqdm(range(steps), desc=f"{run.cfg.method} pretraining", unit="upd", dynamic_ncols=True,
+                  disable=not steps):
+        last = run.pretrain()
+        first = first or dict(last)
+    if last is not None:
+        log.warning("%s: %d pretraining steps on the demos: %s", run.cfg.method, steps,
+                    ", ".join(f"{k} {first[k]:.4g} -> {v:.4g}" for k, v in last.items()))
+
+
 def _title(cfg: TrainConfig) -> str:
     budget = {"cpu": "CPU budget (reduced)", "paper": "paper budget", "custom": "custom budget"}[cfg.budget]
     where = f"{cfg.object} / {cfg.generator}" if cfg.is_grasp_env else cfg.env
@@ -211,6 +224,7 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
                 (out / stale).unlink(missing_ok=True)
             if run.method.uses_demos:
                 load_demos(run)
+            pretrain(run)
             for _ in tqdm(range(run.method.offline_steps), desc=f"{cfg.method} offline", unit="upd", dynamic_ncols=True,
                           disable=not run.method.offline_steps):
                 run.update(offline=True)
@@ -304,7 +318,9 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
                            "ci_low": ev.ci_low, "ci_high": ev.ci_high, "mean_length": ev.mean_length,
                            "mean_steps_to_success": ev.mean_steps_to_success, "eval_return": ev.mean_return,
                            "train_episodes": episodes, "train_success": successes / max(episodes, 1),
-                           "eval_causes": _causes(ev.outcomes), "steps_per_s": sps,
+                           "eval_causes": _causes(ev.outcomes),
+                           "eval_states": "".join("1" if o["success"] else "0" for o in ev.outcomes),
+                           "steps_per_s": sps,
                            "ik_fallback_rate": ik_fallbacks / max(run.step - steps0, 1),
                            "wall_s": time.perf_counter() - t0, "alpha": run.agent.alpha,
                            **{f"time_{k}_s": v for k, v in timing.items()}, "time_learner_busy_s": learner.busy_s,

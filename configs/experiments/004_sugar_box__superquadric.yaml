@@ -4,7 +4,7 @@
 # steps and demos); every plot and card made with it says so.
 object: 004_sugar_box
 generator: superquadric
-methods: [gpayn, sac, oerld, awac, rlpd]  # rlpd: beyond the paper
+methods: [gpayn, sac, oerld, awac, rlpd, ibrl]  # rlpd, ibrl: beyond the paper
 seed: 0
 budgets:
   paper:
@@ -34,4 +34,11 @@ budgets:
       # would still be ~0.2 at the end and the policy near uniform (docs/learning.md, section 1)
       sac: {hidden_sizes: [256, 256], batch_size: 256, buffer_size: 200000, matmul_precision: auto,
             initial_alpha: 0.01, target_entropy: -7.5}
-      methods: {awac: {offline_steps: 5000}, rlpd: {train_freq: 2}}  # rlpd: UTD 0.5, what 2 cores afford
+      # rlpd, ibrl: 2 critic steps and 1 actor step per 10 env steps (published: 20 + 1 per env step for rlpd,
+      # 2.5 + 0.5 for ibrl): what 2 cores afford with 10 (rlpd) or 5 (ibrl) critics, 1-1.4x the learner time of
+      # the former 2-critic rlpd at 1 update per 2 steps; ibrl's BC: 20k updates of a 3 x 256 net (published 100k,
+      # 3 x 1024)
+      methods: {awac: {offline_steps: 5000},
+                rlpd: {train_freq: 10, gradient_steps: 2, actor_update_interval: 2},
+                ibrl: {train_freq: 10, gradient_steps: 2, actor_update_interval: 2, bc_updates: 20000,
+                       bc_hidden_sizes: [256, 256, 256]}}

@@ -68,6 +68,7 @@ from gpayn_policies.methods import gpayn  # noqa: E402
 from gpayn_policies.methods import oerld  # noqa: E402
 from gpayn_policies.methods import awac  # noqa: E402
 from gpayn_policies.methods import rlpd  # noqa: E402  (beyond the paper)
+from gpayn_policies.methods import ibrl  # noqa: E402  (beyond the paper)
 
-__all__ = ["Method", "available", "awac", "for_config", "get", "gpayn", "make_config", "oerld", "register", "rlpd",
-           "sac"]
+__all__ = ["Method", "available", "awac", "for_config", "get", "gpayn", "ibrl", "make_config", "oerld", "register",
+           "rlpd", "sac"]

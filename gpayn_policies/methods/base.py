@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, ClassVar, Literal
 
+import torch
 from torch import Tensor
 
 from gpayn_policies.buffer import Batch
@@ -22,6 +23,7 @@ from gpayn_policies.errors import PolicyConfigError
 
 if TYPE_CHECKING:
     from gpayn_policies.agent import SACAgent
+    from gpayn_policies.networks import BCActor
 
 DemoPlacement = Literal["none", "agent_buffer", "separate_buffer"]
 
@@ -99,6 +101,32 @@ class Method:
         if self.cfg.n_step > 1:
             text += f"; {self.cfg.n_step}-step returns"
         return text
+
+    # --- acting and extra networks (IBRL; the defaults change nothing) --------------------------------------------
+    def acting_module(self, agent: SACAgent, actor: torch.nn.Module) -> torch.nn.Module:
+        """The policy the loop and evaluation act with, built around ``actor`` (the online or averaged actor): any
+        module with ``act(obs, deterministic, generator)``. Its parameters are what the learner copies to the acting
+        copy after each round. Default: the actor itself."""
+        return actor
+
+    def make_bc_actor(self, obs_dim: int, action_dim: int, generator: torch.Generator,
+                      matmul_dtype: torch.dtype) -> BCActor | None:
+        """A behaviour-cloned actor the agent holds (and checkpoints) beside its actor; None: the method has none."""
+        return None
+
+    @property
+    def bc_lr(self) -> float:
+        """Adam learning rate of ``make_bc_actor``'s actor."""
+        raise NotImplementedError
+
+    @property
+    def pretrain_steps(self) -> int:
+        """``pretrain`` steps on demo batches before the offline updates and the first env step (IBRL: BC)."""
+        return 0
+
+    def pretrain(self, agent: SACAgent, batch: Batch) -> dict[str, Tensor]:
+        """One pretraining step on demo rows ``batch``; returns detached 0-d metrics."""
+        raise NotImplementedError
 
     # --- learning -----------------------------------------------------------------------------------------------
     def update(self, agent: SACAgent, batch: Batch, demo_batch: Batch | None) -> dict[str, Tensor]:

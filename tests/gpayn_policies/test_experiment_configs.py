@@ -26,8 +26,10 @@ def test_experiment_configs_build_every_method(pair: str, budget: str, tmp_path:
         assert cfg.sac.method == method
         if method == "awac":
             assert cfg.sac.train_freq == 1 and cfg.sac.offline_steps == (25_000 if budget == "paper" else 5_000)
-        elif method == "rlpd":
-            assert cfg.sac.train_freq == (1 if budget == "paper" else 2) and cfg.sac.critic_layer_norm
+        elif method in ("rlpd", "ibrl"):
+            published = {"rlpd": (1, 20, 20), "ibrl": (2, 5, 5)}[method]
+            schedule = (cfg.sac.train_freq, cfg.sac.gradient_steps, cfg.sac.actor_update_interval)
+            assert schedule == (published if budget == "paper" else (10, 2, 2)) and cfg.sac.critic_layer_norm
         else:
             assert cfg.sac.train_freq == 10
         assert cfg.sac.hidden_sizes == ((1024, 1024) if budget == "paper" else (256, 256))

@@ -123,7 +123,7 @@ def test_demo_fraction_and_offline_updates_refuse_what_they_cannot_mean() -> Non
 def test_defaults_change_nothing_and_awac_keeps_its_offline_phase() -> None:
     for name in methods.available():
         cfg = methods.make_config(name)
-        assert (cfg.demo_fraction, cfg.n_step) == (None, 1) and cfg.demo_rows == 0
+        assert (cfg.demo_fraction, cfg.n_step) == (None, 3 if name == "ibrl" else 1) and cfg.demo_rows == 0  # IBRL's
         assert cfg.offline_updates == (25_000 if name == "awac" else 0)
         assert {"demo_fraction", "n_step", "offline_updates"} <= cfg.to_dict().keys()
     assert methods.make_config("awac", offline_steps=7).offline_updates == 7  # the former key still reads

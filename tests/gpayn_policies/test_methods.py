@@ -38,15 +38,18 @@ def test_each_method_states_its_demos_schedule_and_paper_defaults() -> None:
 
 def test_rlpd_splits_each_batch_between_demos_and_online_rows() -> None:
     m = methods.for_config(methods.make_config("rlpd"))
-    assert m.demos == "separate_buffer" and m.schedule == (1, 1)
+    assert m.demos == "separate_buffer" and m.schedule == (1, 20) and m.cfg.actor_update_interval == 20
     assert (m.demo_batch_size, m.online_batch_size) == (128, 128)
     assert m.cfg.critic_layer_norm and not m.cfg.backup_entropy and m.cfg.target_entropy == -7.5
+    assert (m.cfg.n_critics, m.cfg.target_subset, m.cfg.actor_q) == (10, 2, "mean")
     agent = SACAgent(OBS_DIM, ACTION_DIM, methods.make_config("rlpd", hidden_sizes=(16, 16), batch_size=8))
-    assert agent.critic.layer_norm
+    assert agent.critic.layer_norm and agent.critic.n_critics == 10
     metrics = agent.update(make_batch(4), make_batch(4, seed=1))
     assert torch.isfinite(torch.stack(list(metrics.tensors().values()))).all()
     with pytest.raises(PolicyConfigError, match="demo_ratio"):
         methods.make_config("rlpd", demo_ratio=1.0)
+    with pytest.raises(PolicyConfigError, match="target_subset 11 must be at most n_critics 10"):
+        methods.make_config("rlpd", target_subset=11)
 
 
 def test_without_entropy_backup_the_target_is_reward_plus_discounted_min_q() -> None:
