@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from envs.errors import cli_main
+
 
 def _save(path: Path, image: np.ndarray) -> None:
     from PIL import Image
@@ -21,9 +23,8 @@ def _save(path: Path, image: np.ndarray) -> None:
     Image.fromarray(image).save(path)
 
 
+@cli_main(usage=(ValueError,))
 def main(argv: list[str] | None = None) -> int:
-    from envs.errors import GpaynError
-
     ap = argparse.ArgumentParser(prog="python -m envs.grasp_demo", description=__doc__.splitlines()[0])
     ap.add_argument("--object", default="004_sugar_box",
                     help="object: a proxy (default 004_sugar_box), a real mesh (004_sugar_box_mesh, ...) or a mesh "
@@ -35,16 +36,12 @@ def main(argv: list[str] | None = None) -> int:
                     help="folder for the PNG frames and summary")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    try:
-        from envs import ICubGraspEnv
-        from envs.demonstrator import ScriptedDemonstrator
+    from envs import ICubGraspEnv
+    from envs.demonstrator import ScriptedDemonstrator
 
-        env = ICubGraspEnv(object=args.object, object_mass=args.object_mass, grasp_generator=args.generator,
-                           render_mode="rgb_array")
-        obs, info = env.reset(seed=args.seed)
-    except (GpaynError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    env = ICubGraspEnv(object=args.object, object_mass=args.object_mass, grasp_generator=args.generator,
+                       render_mode="rgb_array")
+    obs, info = env.reset(seed=args.seed)
     args.out.mkdir(parents=True, exist_ok=True)
     demo = ScriptedDemonstrator()
     demo.reset(env)

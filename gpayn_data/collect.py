@@ -14,8 +14,9 @@ import sys
 import time
 from pathlib import Path
 
-from envs.errors import GpaynError
+from envs.errors import GpaynError, cli_main
 from gpayn_data.collect_config import CollectConfig
+from gpayn_data.parallel import WorkerError
 
 log = logging.getLogger("gpayn_data.collect")
 
@@ -142,24 +143,12 @@ def _collect_parallel(cfg, feats, create, rows, collection, progress):  # noqa: 
     return collect_in_shards(cfg, feats, create, rows, collection, progress, _shards_dir(cfg))
 
 
+@cli_main(failures=(WorkerError,))
 def main(argv: list[str] | None = None) -> int:
     import datasets
 
     datasets.disable_progress_bars()  # per-episode "Map" bars would drown the collection progress bar
-    from gpayn_data.parallel import WorkerError
-
-    try:
-        cfg = parse_args(argv)
-        return run(cfg)
-    except WorkerError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
-    except GpaynError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except (FileExistsError, FileNotFoundError, PermissionError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    return run(parse_args(argv))
 
 
 if __name__ == "__main__":

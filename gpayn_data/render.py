@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from envs.errors import GpaynError
+from envs.errors import GpaynError, cli_main
 from envs.observation import RECORD_NAMES, record_index, record_vector
 
 VIEWS = ("close", "head", "both")
@@ -274,6 +274,7 @@ def _episodes(a: argparse.Namespace, n: int) -> Iterator[int]:
     return iter(range(n)) if a.all else iter([a.episode])
 
 
+@cli_main(failures=(ReplayDivergence,))
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m gpayn_data.render", description=__doc__.splitlines()[0])
     ap.add_argument("repo", help="dataset repo id, e.g. local/icub_sugar")
@@ -291,21 +292,14 @@ def main(argv: list[str] | None = None) -> int:
 
     root = a.root or default_root(a.repo)
     out = a.out or Path("outputs") / a.repo / "videos"
-    try:
-        if not (root / "meta/info.json").is_file():
-            raise GpaynError(f"no dataset at {root}")
-        if a.stride < 1:
-            raise GpaynError(f"--stride must be >= 1, got {a.stride}")
-        n = len(episodes(root=root))
-        for k in _episodes(a, n):
-            path = render_episode(root, k, out / f"episode_{k:06d}_{a.camera}.mp4", a.camera, a.stride)
-            print(f"wrote {path}")
-    except ReplayDivergence as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
-    except GpaynError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    if not (root / "meta/info.json").is_file():
+        raise GpaynError(f"no dataset at {root}")
+    if a.stride < 1:
+        raise GpaynError(f"--stride must be >= 1, got {a.stride}")
+    n = len(episodes(root=root))
+    for k in _episodes(a, n):
+        path = render_episode(root, k, out / f"episode_{k:06d}_{a.camera}.mp4", a.camera, a.stride)
+        print(f"wrote {path}")
     return 0
 
 

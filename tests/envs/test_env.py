@@ -20,7 +20,8 @@ def test_passes_gymnasium_env_checker(sugar_env) -> None:
 def test_registered_id_makes_the_env() -> None:
     env = gym.make(envs.ENV_ID, object="010_potted_meat_can")
     obs, _ = env.reset(seed=1)
-    assert set(obs) == {"joints", "touch", "cartesian", "object_center"}
+    assert set(obs) == {"joints", "touch", "cartesian", "hand_rotation", "ik_target", "object_center", "object_pose",
+                        "object_height"}
     assert env.action_space.shape == (15,)
     env.close()
 

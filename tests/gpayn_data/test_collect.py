@@ -81,7 +81,7 @@ def test_stock_lerobot_loads_and_frames_equal_the_env(three: Path) -> None:
     np.testing.assert_allclose(row["grasp_pose"][:3], info["grasp_position"], atol=1e-6)
     coll = json.loads((three / "meta/gpayn_collection.json").read_text())
     assert coll["config"]["generator"] == "true_pose" and coll["runs"][-1]["status"] == "complete"
-    assert json.loads((three / "meta/info.json").read_text())["gpayn"]["format_version"] == 2
+    assert json.loads((three / "meta/info.json").read_text())["gpayn"]["format_version"] == 3
 
 
 def test_existing_dataset_is_refused_without_resume(three: Path, capsys) -> None:

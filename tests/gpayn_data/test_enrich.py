@@ -121,7 +121,8 @@ def test_the_source_is_untouched_and_the_run_is_recorded(enriched, source: Path,
     out, before = enriched
     assert _digest(source) == before
     run = json.loads((out / "meta/gpayn_collection.json").read_text())["runs"][-1]
-    assert run["status"] == "complete" and run["enrich"]["clip_weights"] == f"file:{clip_weights}"
+    assert run["status"] == "complete"
+    assert run["enrich"]["clip_weights"].startswith(f"file:{clip_weights.resolve()}#sha256=")
     assert run["enrich"]["source"]["root"] == str(source.resolve())
     assert not any(p.name.startswith(".") for p in out.parent.iterdir())  # no spool or frame files left
 

@@ -85,7 +85,7 @@ def test_inspect_info_versions_and_hub_revision(state_ds: Path, tmp_path: Path) 
     shutil.copytree(state_ds, root)
     d = inspect.info(STATE_REPO, root)
     assert d["versions"]["codebase_version"] == "v3.0"
-    assert d["versions"]["format_version"] == 2
+    assert d["versions"]["format_version"] == 3
     assert d["versions"]["collection_runs"] == 1
     assert d["versions"]["code_version"].startswith("0.")
     assert d["versions"]["hub_revision"] is None
