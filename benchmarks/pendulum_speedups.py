@@ -35,6 +35,7 @@ import gpayn_policies
 from gpayn_policies.agent import SACAgent
 from gpayn_policies.buffer import ReplayBuffer
 from gpayn_policies.config import SACConfig
+from gpayn_policies.networks import native_bf16, resolve_precision
 
 VARIANTS = {
     "fp32": {},
@@ -148,11 +149,15 @@ def main(argv: list[str] | None = None) -> None:
                   f"{run['wall_s']:.0f} s", flush=True)
             finals[variant].append(run["curve"][-1][1])
             speed[variant].append(run["ms_per_update"])
-    print("\nvariant         final return per seed              mean     ms/update")
+    native = native_bf16("cpu")
+    print(f"\nvariant         final return per seed              mean     ms/update   (native bf16 on this cpu: "
+          f"{'yes' if native else 'no'}; training's auto picks {resolve_precision('auto', 'cpu')})")
     for variant in args.variants:
         per_seed = " ".join(f"{r:8.1f}" for r in finals[variant])
+        emulated = VARIANTS[variant].get("matmul_precision") == "bf16" and not native
+        note = "   emulated bf16: not a speed result" if emulated else ""
         print(f"{variant:14s} {per_seed:34s} {statistics.mean(finals[variant]):8.1f}  "
-              f"{statistics.median(speed[variant]):8.2f}")
+              f"{statistics.median(speed[variant]):8.2f}{note}")
 
 
 if __name__ == "__main__":

@@ -7,12 +7,14 @@ reported (and the median of per-round ratios), which keeps slow phases of a shar
 Sizes (``--dims``):
 
 - ``paper`` (default): obs 2583 (G-PAYN vision observation), action 15, 2 x 1024 ReLU MLPs, batch 256;
-- ``cpu``: the CPU budget's sizes, obs 23, action 15, 2 x 256, batch 256, one thread unless ``--threads``.
+- ``cpu``: the CPU budget's sizes, obs 42 (the Markov state), action 15, 2 x 256, batch 256, one thread unless
+  ``--threads``.
 
 Our runners: ``ours`` is the reference update (fp32, eager: the "before"); ``ours_fast`` adds the update speed-ups
-(``--fast``, default ``matmul_precision="bf16"``: the "after"; ``--fast compile``: ``torch.compile``d networks).
+(``--fast``, default ``matmul_precision="auto"``: the "after"; ``--fast compile``: ``torch.compile``d networks).
 ``ours_pre`` (skip with ``--no-pre-update-variant``; off by default at ``--dims cpu``) is the fp32 reference with
-``actor_uses_updated_critic=False``. The last line is ``ratio X.XX``: ours_fast / SB3 on the first device.
+``actor_uses_updated_critic=False``. The last line is ``ratio X.XX (precision P, native bf16 yes|no)``: ours_fast /
+SB3 on the first device, at the precision ``auto`` picks there (never an emulated-precision figure).
 
     PYTHONPATH=. .venv/bin/python benchmarks/sac_update.py                 # paper sizes, CPU (+ CUDA when available)
     PYTHONPATH=. .venv/bin/python benchmarks/sac_update.py --dims cpu      # CPU budget: ms per update before/after
@@ -37,6 +39,7 @@ import gpayn_policies
 from gpayn_policies.agent import SACAgent
 from gpayn_policies.buffer import ReplayBuffer
 from gpayn_policies.config import SACConfig
+from gpayn_policies.networks import native_bf16, resolve_precision
 
 
 class _SpacesOnly(gym.Env):
@@ -60,10 +63,13 @@ def _random_rows(n: int, obs_dim: int, action_dim: int, seed: int) -> dict[str, 
 
 
 FAST = {
+    "auto": {"matmul_precision": "auto"},
     "bf16": {"matmul_precision": "bf16"},
     "compile": {},
 }
-"""The ``--fast`` choices: the config of the ``ours_fast`` runner. ``compile`` keeps the fp32 config and wraps the
+"""The ``--fast`` choices: the config of the ``ours_fast`` runner. ``auto`` (default) is what training picks on this
+device: bf16 where it multiplies bf16 natively, else fp32; ``bf16`` forces it (emulated, and slower, on CPUs without
+bf16 units: then the last line refuses to call it the result). ``compile`` keeps the fp32 config and wraps the
 actor's forward and both halves of the critic's forward in ``torch.compile`` (inductor: fused elementwise ops and a
 compiled backward); it is measured here only, not offered by the agent, because it has not paid for itself (README)."""
 
@@ -77,7 +83,7 @@ def compile_networks(agent: SACAgent) -> None:
     agent.critic_target.q_from_features = torch.compile(agent.critic_target.q_from_features, dynamic=False)
 
 
-DIMS = {"paper": (2583, 15, [1024, 1024]), "cpu": (23, 15, [256, 256])}
+DIMS = {"paper": (2583, 15, [1024, 1024]), "cpu": (42, 15, [256, 256])}
 
 
 def build_ours(args: argparse.Namespace, device: str, rows: dict[str, np.ndarray], compiled: bool = False,
@@ -185,7 +191,7 @@ def measure(args: argparse.Namespace, device: str) -> dict[str, float]:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dims", choices=list(DIMS), default="paper",
-                        help="paper: obs 2583, 2 x 1024; cpu: the CPU budget's obs 23, 2 x 256, one thread")
+                        help="paper: obs 2583, 2 x 1024; cpu: the CPU budget's obs 42, 2 x 256, one thread")
     parser.add_argument("--obs-dim", type=int, default=None, help="observation size (overrides --dims)")
     parser.add_argument("--action-dim", type=int, default=None)
     parser.add_argument("--hidden", type=int, nargs="+", default=None)
@@ -197,7 +203,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--threads", type=int, default=None,
                         help="torch.set_num_threads for all runners (default: 1 at --dims cpu, else torch's)")
     parser.add_argument("--devices", nargs="+", default=None, help="default: cpu, plus cuda when available")
-    parser.add_argument("--fast", choices=list(FAST), default="bf16", help="speed-ups of ours_fast")
+    parser.add_argument("--fast", choices=list(FAST), default="auto",
+                        help="speed-ups of ours_fast: auto (the precision training picks here; default), bf16, compile")
     parser.add_argument("--pre-update-variant", dest="pre_update_variant", action="store_true", default=None,
                         help="also time the fp32 actor_uses_updated_critic=False variant (default at paper dims)")
     parser.add_argument("--no-pre-update-variant", dest="pre_update_variant", action="store_false",
@@ -219,7 +226,14 @@ def main(argv: list[str] | None = None) -> None:
           f"{gpayn_policies.__path__[0]}")
     results = [measure(args, device) for device in devices]
     first = results[0]
-    print(f"ratio {first['ours_fast']:.2f}")
+    native = native_bf16(devices[0])
+    picked = resolve_precision("auto", devices[0])
+    used = {"auto": picked, "bf16": "bf16", "compile": "fp32 compiled"}[args.fast]
+    if args.fast == "bf16" and not native:
+        print(f"no headline: --fast bf16 is emulated on this {devices[0]} (no native bf16; auto picks {picked}); "
+              f"ours + bf16 / SB3 = {first['ours_fast']:.2f}. Rerun with the default --fast auto for the result.")
+        return
+    print(f"ratio {first['ours_fast']:.2f} (precision {used}, native bf16 {'yes' if native else 'no'})")
 
 
 if __name__ == "__main__":
