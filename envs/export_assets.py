@@ -1,14 +1,22 @@
 """``python -m envs.export_assets``: write ``assets/`` from the code (Menagerie layout), or check it is up to date.
 
-- ``scene_<object>.xml`` for every named object: the exact world ``ICubGraspEnv`` builds (``build_scene_spec``),
-  openable with ``python -m mujoco.viewer --mjcf=assets/scene_<object>.xml``; mesh paths are relative to ``assets/``.
-- ``icub/meshes/*.stl``: the iCub meshes the scene uses, copied from the ``icub-models`` package (CC BY-SA 4.0; see
+- ``icub/icub_right.xml``: the robot, once (the icub-models upper body, our hand, tendons, the 22 position servos,
+  the head camera's mount), with the ``<default>`` classes of ``envs/robot/classes.py``.
+- ``scene_<object>.xml`` for every named object: options, the table, the object, the scene's cameras and lights, and
+  ``<include file="icub/icub_right.xml"/>``; it compiles to exactly the world ``ICubGraspEnv`` builds
+  (``build_scene_spec``): every field of the two ``MjModel`` objects is equal (``envs.robot.mjcf.model_differences``,
+  checked on every export).
+  Open it with ``python -m mujoco.viewer --mjcf=assets/scene_<object>.xml``; all paths are relative to ``assets/``.
+- ``head_cam/<object>.xml``: the head camera, which turns towards the scene's object. MJCF cannot pass a name from a
+  scene into an included file, so the robot file attaches the camera (``<attach model="head_cam" .../>`` in its
+  mount) and each scene names the file that says what it looks at (``envs/robot/mjcf.py`` says why).
+- ``icub/meshes/*.stl``: the iCub meshes the robot uses, copied from the ``icub-models`` package (CC BY-SA 4.0; see
   ``icub/README.md``).
 - ``objects/<name>/``: the real YCB objects (``--ycb-source DIR`` re-imports them from the YCB files: conventions,
   resting frame, CoACD pieces; ``object.json`` holds mass and extents) and the OBJ files the scenes reference.
 
 A file that exists with other content is refused (exit 2) unless ``--force``; ``--check`` writes nothing and exits 1
-when a file differs (what ``tests/envs/test_assets.py`` checks for the scenes).
+when a file differs (what ``tests/envs/test_assets.py`` checks).
 """
 
 from __future__ import annotations
@@ -17,13 +25,26 @@ import argparse
 import json
 import logging
 import sys
+import tempfile
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from envs.assets import ASSETS_DIR, OBJECT_JSON, write_obj
-from envs.errors import GpaynError, cli_main
+from envs.errors import GpaynError, ModelBuildError, cli_main
+from envs.robot.mjcf import (
+    HEAD_CAM_COMMENT,
+    HEAD_CAM_DIR,
+    ROBOT_COMMENT,
+    ROBOT_FILE,
+    SCENE_COMMENT,
+    compile_files,
+    exact_mjcf,
+    model_differences,
+    serialize,
+    split_robot,
+)
 
 log = logging.getLogger(__name__)
 
@@ -61,8 +82,6 @@ def ycb_object_files(source: Path) -> dict[str, bytes]:
 
 
 def _obj_bytes(verts: np.ndarray, faces: np.ndarray | None, header: str) -> bytes:
-    import tempfile
-
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "m.obj"
         write_obj(path, verts, faces, header)
@@ -70,11 +89,27 @@ def _obj_bytes(verts: np.ndarray, faces: np.ndarray | None, header: str) -> byte
 
 
 def scene_files(name: str) -> dict[str, bytes]:
-    """``scene_<name>.xml`` plus every mesh file it references (paths relative to assets)."""
+    """``scene_<name>.xml``, ``head_cam/<name>.xml``, the robot file and every mesh file they reference (paths
+    relative to assets). Raises ``ModelBuildError`` if these files would not compile to the model the code builds."""
     from envs.objects import get_object
-    from envs.scene import build_scene_spec
+    from envs.scene import build_scene, build_scene_spec
 
-    spec = build_scene_spec(get_object(name))
+    obj = get_object(name)
+    spec = build_scene_spec(obj)
+    files = mesh_files(spec, name)
+    robot, scene, head_cam = split_robot(exact_mjcf(spec, files), name)
+    files[ROBOT_FILE] = serialize(robot, ROBOT_COMMENT)
+    files[f"{HEAD_CAM_DIR}/{name}.xml"] = serialize(head_cam, HEAD_CAM_COMMENT.format(name=name))
+    files[f"scene_{name}.xml"] = serialize(scene, SCENE_COMMENT.format(name=name))
+    differ = model_differences(compile_files(files, f"scene_{name}.xml"), build_scene(obj))
+    if differ:
+        raise ModelBuildError(f"scene_{name}.xml would not compile to the model the code builds ({', '.join(differ)} "
+                              "differ); nothing was written")
+    return files
+
+
+def mesh_files(spec: mujoco.MjSpec, name: str) -> dict[str, bytes]:
+    """The mesh files of ``spec`` (paths relative to assets); ``spec``'s meshes then refer to these files."""
     files: dict[str, bytes] = {}
     for mesh in spec.meshes:
         if mesh.file:  # an iCub mesh of the icub-models package
@@ -90,22 +125,7 @@ def scene_files(name: str) -> dict[str, bytes]:
             files[rel] = _obj_bytes(verts, faces, header)
             mesh.uservert, mesh.userface = [], []
         mesh.file = rel
-    spec.compiler.saveinertial = True  # else to_xml drops the fingers' explicit inertials (MuJoCo 3.3-4.1)
-    files[f"scene_{name}.xml"] = _xml_with_relative_meshes(spec, files).encode()
     return files
-
-
-def _xml_with_relative_meshes(spec: mujoco.MjSpec, files: dict[str, bytes]) -> str:
-    """``spec.to_xml()`` (which compiles, so the meshes must exist) with mesh paths relative to the XML's folder."""
-    import tempfile
-
-    with tempfile.TemporaryDirectory() as tmp:
-        for rel, data in files.items():
-            (Path(tmp) / rel).parent.mkdir(parents=True, exist_ok=True)
-            (Path(tmp) / rel).write_bytes(data)
-        spec.meshdir = tmp + "/"
-        xml = spec.to_xml()
-    return xml.replace(f' meshdir="{tmp}/"', "")
 
 
 def icub_licence() -> bytes:
@@ -120,12 +140,17 @@ def icub_licence() -> bytes:
 
 
 def plan(ycb_source: Path | None) -> dict[str, bytes]:
+    """Every file of ``assets/`` the code makes (the YCB object files only when ``ycb_source`` is given)."""
     from envs.objects import object_names
 
     files = ycb_object_files(ycb_source) if ycb_source is not None else {}
     files["icub/LICENSE"] = icub_licence()
     for name in object_names():
-        files.update(scene_files(name))
+        scene = scene_files(name)
+        if ROBOT_FILE in files and scene[ROBOT_FILE] != files[ROBOT_FILE]:
+            raise ModelBuildError(f"the robot of scene_{name}.xml differs from the other scenes'; {ROBOT_FILE} must "
+                                  "hold one robot for every scene")
+        files.update(scene)
     return files
 
 

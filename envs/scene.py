@@ -1,8 +1,10 @@
-"""Compose the world: iCub upper body + right hand + actuators + table + one object + cameras, as one MjSpec.
+"""Compose the world: the robot (``envs.robot.build_icub_right``: iCub upper body, right hand, actuators, head
+camera) + table + one object + the scene's cameras and lights, as one MjSpec.
 
 Options follow the reference model (5 ms step, pyramidal cone, 20 solver and noslip iterations). Only the neck,
 torso, right arm and right hand are actuated (position servos with the reference gains); the neck holds its initial
-posture so the head camera looks down at the table.
+posture so the head camera, turned towards the object, looks down at the table. ``python -m envs.export_assets``
+writes this world as ``assets/scene_<object>.xml`` including the robot file ``assets/icub/icub_right.xml``.
 """
 
 from __future__ import annotations
@@ -11,9 +13,7 @@ import mujoco
 
 from envs import constants as C
 from envs.objects import ObjectSpec, add_object
-from envs.robot import add_right_hand, load_icub_upper_body
-
-_SERVOED_JOINTS = (*C.TORSO_JOINTS, *C.NECK_JOINTS, *C.ARM_JOINTS)
+from envs.robot import build_icub_right
 
 
 def _set_options(spec: mujoco.MjSpec) -> None:
@@ -27,14 +27,6 @@ def _set_options(spec: mujoco.MjSpec) -> None:
     spec.visual.global_.offheight = 800
     spec.visual.quality.shadowsize = 2048
     spec.compiler.autolimits = True
-
-
-def _add_arm_actuators(spec: mujoco.MjSpec) -> None:
-    for joint in _SERVOED_JOINTS:
-        act = spec.add_actuator(name=joint, target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        act.set_to_position(kp=C.JOINT_KP[joint])
-        act.ctrlrange = list(C.JOINT_RANGE[joint])
-        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
 
 
 def _add_table_and_room(spec: mujoco.MjSpec) -> None:
@@ -57,25 +49,20 @@ def _add_table_and_room(spec: mujoco.MjSpec) -> None:
                            rgba=[0.45, 0.33, 0.22, 1], contype=0, conaffinity=0)
 
 
-def _add_cameras(spec: mujoco.MjSpec, target: str) -> None:
-    spec.body("head").add_camera(name=C.CAMERA_NAME, pos=list(C.CAMERA_POS_IN_HEAD),
-                                 quat=list(C.CAMERA_QUAT_IN_HEAD), fovy=C.CAMERA_FOVY_DEG,
-                                 mode=mujoco.mjtCamLight.mjCAMLIGHT_TARGETBODY, targetbody=target)
+def _add_scene_cameras(spec: mujoco.MjSpec) -> None:
     spec.worldbody.add_camera(name=C.FRONT_CAMERA_NAME, pos=[-0.75, 0.0, 1.15], quat=[-0.5, -0.5, 0.5, 0.5], fovy=70)
     spec.worldbody.add_camera(name="side_cam", pos=[-0.35, -0.75, 1.2], xyaxes=[1, 0, 0, 0, 0.4, 0.9], fovy=55)
 
 
 def build_scene_spec(obj: ObjectSpec, object_pos: tuple[float, float, float] | None = None) -> mujoco.MjSpec:
     """The full world for one object. The object starts at ``object_pos`` (default: centre of the reset area)."""
-    spec = load_icub_upper_body()
+    spec = build_icub_right(gaze_target=obj.name)
     _set_options(spec)
-    add_right_hand(spec)
-    _add_arm_actuators(spec)
     _add_table_and_room(spec)
     if object_pos is None:
         object_pos = (sum(C.OBJECT_X_RANGE) / 2, 0.0, C.TABLE_TOP_Z + obj.rest_height)
     add_object(spec, obj, object_pos)
-    _add_cameras(spec, obj.name)
+    _add_scene_cameras(spec)
     return spec
 
 

@@ -4,7 +4,8 @@ Kinematics (body frames, joint axes, ranges, springs), actuator gains and contac
 MJCF's (spec sections 1.2-1.5). The reference used the iCub phalanx meshes, which are not public; we use capsules of
 the real phalanx lengths and a box palm. Each phalanx body's link runs along its local +x and flexes about +z.
 The distal phalanges are the five fingertip touch geoms (``r_hand_<finger>_3_collision``), with friction 3.5 and
-contact priority 1 so their parameters win in fingertip-object contacts.
+contact priority 1 so their parameters win in fingertip-object contacts. Shared values live in the default classes
+``hand``, ``palm``, ``phalanx`` and ``fingertip`` (``classes.py``); this module states each link's own numbers.
 """
 
 from __future__ import annotations
@@ -14,26 +15,25 @@ from dataclasses import dataclass
 import mujoco
 
 from envs import constants as C
+from envs.robot.classes import FINGERTIP, HAND, PALM, PHALANX, robot_class
 
 _HALF_PI = 1.5708
-_PHALANX_FRICTION = (1.0, 0.05, 0.01)
-_TIP_FRICTION = (3.5, 0.05, 0.01)
-_SOLIMP = (0.95, 0.95, 0.01, 0.5, 2.0)
-_SOLREF = (0.01, 0.5)
 
 
 @dataclass(frozen=True)
 class Phalanx:
-    """One finger link: its body frame in the parent, joint range/ref/springs, and capsule length along +x."""
+    """One finger link: its body frame in the parent, joint range/ref, and capsule length along +x; spring
+    stiffness, damping and friction loss where they differ from the link's class (``phalanx``, distal: ``fingertip``).
+    """
 
     pos: tuple[float, float, float]
     quat: tuple[float, float, float, float]
     range: tuple[float, float]
     length: float
     ref: float = 0.0
-    stiffness: float = 0.01
-    damping: float = 5.0
-    frictionloss: float = 0.01
+    stiffness: float | None = None
+    damping: float | None = None
+    frictionloss: float | None = None
     radius: float = 0.0065
 
 
@@ -48,35 +48,35 @@ FINGER_CHAINS: dict[str, tuple[Phalanx, ...]] = {
                 0.0216),
         Phalanx((0.0211, 0.0049, 0.0), _XM90, (0, _HALF_PI), 0.026),
         Phalanx((0.026, 0.0, 0.0), _ID, (0, _HALF_PI), 0.022, stiffness=2.0),
-        Phalanx((0.022, 0.0, 0.0), _ID, (0, _HALF_PI), 0.020, stiffness=3.0, radius=0.0062),
+        Phalanx((0.022, 0.0, 0.0), _ID, (0, _HALF_PI), 0.020, radius=0.0062),
     ),
     "index": (
         Phalanx((-0.0525584, 0.0051432, 0.0394733), (0.120133, 0.114274, -0.727348, 0.665939), (0, 0.349066),
                 0.0149, ref=0.349066),
         Phalanx((0.0148, 0.00175, 0.0), _X90, (0, _HALF_PI), 0.0259),
         Phalanx((0.0259, 0.0, 0.0), _ID, (0, _HALF_PI), 0.022, stiffness=2.0),
-        Phalanx((0.022, 0.0, 0.0), _ID, (0, _HALF_PI), 0.020, stiffness=3.0, radius=0.006),
+        Phalanx((0.022, 0.0, 0.0), _ID, (0, _HALF_PI), 0.020, radius=0.006),
     ),
     "middle": (
         Phalanx((-0.0575405, 0.0060432, 0.023778), (0.0922959, 0.0922959, -0.701057, 0.701057), (-0.1, 0.1),
                 0.0155, damping=1e6),
         Phalanx((0.0153, 0.0022, 0.0), _X90, (0, _HALF_PI), 0.0258),
         Phalanx((0.0258, 0.0, 0.0), _ID, (0, _HALF_PI), 0.024, stiffness=2.0),
-        Phalanx((0.024, 0.0, 0.0), _ID, (0, _HALF_PI), 0.020, stiffness=3.0, radius=0.006),
+        Phalanx((0.024, 0.0, 0.0), _ID, (0, _HALF_PI), 0.020, radius=0.006),
     ),
     "ring": (
         Phalanx((-0.0606911, 0.0054432, 0.00865823), (0.0851337, 0.0244894, -0.698657, 0.709951), (-0.349066, 0),
                 0.0149, ref=-0.349066),
         Phalanx((0.0148, 0.00175, 0.0), _X90, (0, _HALF_PI), 0.0259),
         Phalanx((0.0259, 0.0, 0.0), _ID, (0, _HALF_PI), 0.022, stiffness=2.0, frictionloss=1.0),
-        Phalanx((0.022, 0.0, 0.0), _ID, (0, _HALF_PI), 0.019, stiffness=3.0, frictionloss=1.0, radius=0.0058),
+        Phalanx((0.022, 0.0, 0.0), _ID, (0, _HALF_PI), 0.019, frictionloss=1.0, radius=0.0058),
     ),
     "little": (
         Phalanx((-0.063629, 0.0044432, -0.0101109), (0.0851337, 0.0244894, -0.698657, 0.709951), (-0.349066, 0),
                 0.0149, ref=-0.349066),
         Phalanx((0.0148, -0.00175, 0.0), _X90, (0, _HALF_PI), 0.0219),
         Phalanx((0.0219, 0.0, 0.0), _ID, (0, _HALF_PI), 0.019, stiffness=2.0, frictionloss=1.0),
-        Phalanx((0.019, 0.0, 0.0), _ID, (0, _HALF_PI), 0.017, stiffness=3.0, frictionloss=1.0, radius=0.0055),
+        Phalanx((0.019, 0.0, 0.0), _ID, (0, _HALF_PI), 0.017, frictionloss=1.0, radius=0.0055),
     ),
 }
 
@@ -113,53 +113,46 @@ PALM_POS = (-0.036, 0.0035, 0.016)
 PALM_HALF = (0.03, 0.009, 0.032)
 
 
-def _set_contact(geom: mujoco.MjsGeom, friction: tuple[float, float, float], priority: int) -> None:
-    geom.friction = list(friction)
-    geom.condim = 4
-    geom.solimp = list(_SOLIMP)
-    geom.solref = list(_SOLREF)
-    geom.priority = priority
-    geom.contype, geom.conaffinity = C.ROBOT_CONTYPE, C.ROBOT_CONAFFINITY
-
-
-def _add_finger(parent: mujoco.MjsBody, finger: str, chain: tuple[Phalanx, ...]) -> None:
+def _add_finger(spec: mujoco.MjSpec, parent: mujoco.MjsBody, finger: str, chain: tuple[Phalanx, ...]) -> None:
     body = parent
     for i, ph in enumerate(chain):
+        cls = robot_class(spec, FINGERTIP if i == len(chain) - 1 else PHALANX)
         body = body.add_body(name=f"r_hand_{finger}_{i}", pos=list(ph.pos), quat=list(ph.quat), mass=0.01,
                              inertia=[0.001, 0.001, 0.001])
         body.explicitinertial = True
-        body.add_joint(name=f"r_hand_{finger}_{i}_joint", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],
-                       range=list(ph.range), ref=ph.ref, stiffness=[ph.stiffness, 0, 0], damping=[ph.damping, 0, 0],
-                       frictionloss=ph.frictionloss, limited=mujoco.mjtLimited.mjLIMITED_TRUE, armature=1e-4)
-        geom = body.add_geom(name=f"r_hand_{finger}_{i}_collision", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                             fromto=[0, 0, 0, ph.length, 0, 0], size=[ph.radius, 0, 0],
-                             rgba=[0.9, 0.9, 0.9, 1] if i < 3 else [0.95, 0.55, 0.2, 1])
-        _set_contact(geom, _TIP_FRICTION if i == 3 else _PHALANX_FRICTION, 1 if i == 3 else 0)
+        joint = body.add_joint(name=f"r_hand_{finger}_{i}_joint", default=cls, range=list(ph.range), ref=ph.ref)
+        if ph.stiffness is not None:
+            joint.stiffness = [ph.stiffness, 0.0, 0.0]
+        if ph.damping is not None:
+            joint.damping = [ph.damping, 0.0, 0.0]
+        if ph.frictionloss is not None:
+            joint.frictionloss = ph.frictionloss
+        body.add_geom(name=f"r_hand_{finger}_{i}_collision", default=cls, fromto=[0, 0, 0, ph.length, 0, 0],
+                      size=[ph.radius, 0, 0])
 
 
 def add_right_hand(spec: mujoco.MjSpec) -> None:
     """Add palm, fingers, end-effector frame, tendons and the 9 hand actuators under body ``r_hand``."""
     hand = spec.body("r_hand")
-    palm = hand.add_geom(name="r_hand_palm_collision", type=mujoco.mjtGeom.mjGEOM_BOX, pos=list(PALM_POS),
-                         size=list(PALM_HALF), rgba=[0.2, 0.2, 0.2, 1])
-    palm.contype, palm.conaffinity = C.ROBOT_CONTYPE, C.ROBOT_CONAFFINITY
+    hand.add_geom(name="r_hand_palm_collision", default=robot_class(spec, PALM), pos=list(PALM_POS),
+                  size=list(PALM_HALF))
     eef = spec.body(C.EEF_BODY)
     if eef is None:
         eef = hand.add_body(name=C.EEF_BODY)
     eef.pos, eef.quat = list(EEF_POS), list(EEF_QUAT)
-    eef.add_site(name=C.EEF_SITE, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.005, 0, 0], rgba=[0, 0, 0, 0])
+    eef.add_site(name=C.EEF_SITE, default=robot_class(spec, HAND), type=mujoco.mjtGeom.mjGEOM_SPHERE)
     for finger, chain in FINGER_CHAINS.items():
-        _add_finger(hand, finger, chain)
+        _add_finger(spec, hand, finger, chain)
     for name, joints in TENDONS.items():
         tendon = spec.add_tendon(name=name)
         for joint, coef in joints:
             tendon.wrap_joint(joint, coef)
+    servo = robot_class(spec, HAND)
     for name, (kind, target, kp, ctrlrange) in HAND_ACTUATOR_SPECS.items():
-        act = spec.add_actuator(name=name, target=target,
+        act = spec.add_actuator(name=name, target=target, default=servo,
                                 trntype=mujoco.mjtTrn.mjTRN_TENDON if kind == "tendon" else mujoco.mjtTrn.mjTRN_JOINT)
         act.set_to_position(kp=kp)
-        act.ctrlrange = list(ctrlrange)
-        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.ctrlrange = list(ctrlrange)  # limited: class hand
 
 
 def hand_joint_qpos(actuator_values: dict[str, float]) -> dict[str, float]:

@@ -1,5 +1,6 @@
-"""``assets/`` is data the code regenerates: every committed scene compiles to the model the env builds, the real
-YCB objects ship with their licence, and the importer honours the mesh formats' conventions."""
+"""``assets/`` is data the code regenerates: every committed scene compiles to exactly the model the env builds, the
+robot lives once in ``icub/icub_right.xml``, the real YCB objects ship with their licence, and the importer honours
+the mesh formats' conventions."""
 
 from __future__ import annotations
 
@@ -11,37 +12,96 @@ import pytest
 
 from envs.assets import ASSETS_DIR, OBJECTS_DIR, shipped_objects
 from envs.objects import get_object, object_names
+from envs.robot.mjcf import HEAD_CAM_DIR, ROBOT_FILE, load_xml, model_differences
 from envs.scene import build_scene
 
 REAL_OBJECTS = ("004_sugar_box_mesh", "006_mustard_bottle_mesh", "010_potted_meat_can_mesh")
-ARRAYS = ("body_mass", "body_pos", "body_quat", "body_inertia", "geom_type", "geom_size", "geom_pos", "geom_quat",
-          "geom_group", "geom_contype", "geom_conaffinity", "geom_friction", "jnt_type", "jnt_range", "dof_damping",
-          "actuator_gainprm", "actuator_ctrlrange", "mesh_vertnum", "tendon_stiffness", "cam_fovy")
 
 
 def test_every_named_object_has_a_committed_scene() -> None:
     assert set(REAL_OBJECTS) <= set(shipped_objects())
     assert sorted(p.name for p in ASSETS_DIR.glob("scene_*.xml")) == [f"scene_{n}.xml" for n in object_names()]
+    assert sorted(p.stem for p in (ASSETS_DIR / HEAD_CAM_DIR).glob("*.xml")) == object_names()
 
 
-@pytest.mark.parametrize("name", ["004_sugar_box", "035_power_drill", "010_potted_meat_can_mesh"])
-def test_committed_scene_compiles_to_the_code_built_model(name: str) -> None:
-    built = build_scene(get_object(name))
-    loaded = mujoco.MjModel.from_xml_path(str(ASSETS_DIR / f"scene_{name}.xml"))
-    for n in ("nbody", "ngeom", "njnt", "nu", "nmesh", "ntendon", "ncam", "nlight"):
-        assert getattr(loaded, n) == getattr(built, n), n
-    assert [loaded.body(i).name for i in range(loaded.nbody)] == [built.body(i).name for i in range(built.nbody)]
-    for key in ARRAYS:  # to_xml writes 6 significant digits
-        np.testing.assert_allclose(getattr(loaded, key), getattr(built, key), rtol=2e-5, atol=2e-6, err_msg=key)
-    assert loaded.opt.timestep == built.opt.timestep and loaded.opt.cone == built.opt.cone
+@pytest.mark.parametrize("name", object_names())
+def test_committed_scene_compiles_to_exactly_the_code_built_model(name: str) -> None:
+    """Every field of the two ``MjModel`` objects (all arrays, sizes, options, visual and statistic values; the
+    file paths excepted) is equal, bit for bit."""
+    loaded = load_xml(ASSETS_DIR / f"scene_{name}.xml")
+    assert model_differences(loaded, build_scene(get_object(name))) == []
+
+
+@pytest.mark.parametrize("name", ["004_sugar_box", "010_potted_meat_can_mesh"])
+def test_committed_scene_saves_the_same_mjb_bytes_as_the_code_built_model(name: str, tmp_path) -> None:
+    """With its meshes read from the same files, the code's model is byte for byte the committed scene's
+    (``mj_saveModel``: names, paths, every array)."""
+    from envs.export_assets import mesh_files
+    from envs.scene import build_scene_spec
+
+    spec = build_scene_spec(get_object(name))
+    mesh_files(spec, name)  # the meshes now refer to assets/icub/meshes, assets/objects/<name>
+    spec.meshdir = f"{ASSETS_DIR}/"
+    mujoco.mj_saveModel(spec.compile(), str(tmp_path / "code.mjb"))
+    mujoco.mj_saveModel(load_xml(ASSETS_DIR / f"scene_{name}.xml"), str(tmp_path / "files.mjb"))
+    assert (tmp_path / "code.mjb").read_bytes() == (tmp_path / "files.mjb").read_bytes()
+
+
+def test_every_scene_includes_the_one_robot_file() -> None:
+    """A scene holds the world around the robot (its only joint is the object's free joint) and includes the robot."""
+    import xml.etree.ElementTree as ET
+
+    for name in object_names():
+        scene = ET.parse(ASSETS_DIR / f"scene_{name}.xml").getroot()
+        assert [e.get("file") for e in scene.iter("include")] == [ROBOT_FILE]
+        assert [m.get("file") for m in scene.iter("model")] == [f"{HEAD_CAM_DIR}/{name}.xml"]
+        assert [j.get("type") for j in scene.iter("joint")] == ["free"]
+        assert not {"default", "tendon", "actuator", "sensor"} & {section.tag for section in scene}
+    robot = (ASSETS_DIR / ROBOT_FILE).read_text()
+    for cls in ("icub_right", "upper_body", "hand", "palm", "phalanx", "fingertip"):
+        assert f'<default class="{cls}">' in robot
+
+
+def test_editing_a_robot_class_once_changes_every_scene(tmp_path) -> None:
+    """A MuJoCo user edits the fingertip class in the robot file: both scenes' five fingertips take the new friction,
+    the phalanges keep theirs."""
+    import shutil
+
+    from envs import constants as C
+
+    shutil.copytree(ASSETS_DIR / "icub", tmp_path / "icub")
+    shutil.copytree(ASSETS_DIR / HEAD_CAM_DIR, tmp_path / HEAD_CAM_DIR)
+    robot = tmp_path / ROBOT_FILE
+    text = robot.read_text()
+    assert text.count('friction="3.5"') == 1
+    robot.write_text(text.replace('friction="3.5"', 'friction="2.5"'))
+    for name in ("004_sugar_box", "035_power_drill"):
+        shutil.copy(ASSETS_DIR / f"scene_{name}.xml", tmp_path)
+        model = load_xml(tmp_path / f"scene_{name}.xml")
+        assert [model.geom(g).friction[0] for g in C.FINGERTIP_GEOMS] == [2.5] * 5
+        assert model.geom("r_hand_index_2_collision").friction[0] == 1.0
 
 
 def test_committed_files_equal_a_fresh_export() -> None:
-    """What ``python -m envs.export_assets --check`` checks: the bytes of the scenes and of the meshes they use."""
+    """What ``python -m envs.export_assets --check`` checks: the bytes of the robot, the scenes and their meshes."""
     from envs.export_assets import differing, scene_files
 
     for name in ("004_sugar_box", "006_mustard_bottle_mesh"):
-        assert differing(scene_files(name), ASSETS_DIR) == []
+        files = scene_files(name)
+        assert {ROBOT_FILE, f"scene_{name}.xml", f"{HEAD_CAM_DIR}/{name}.xml"} <= set(files)
+        assert differing(files, ASSETS_DIR) == []
+
+
+def test_a_hand_edited_robot_file_differs_from_the_code(tmp_path) -> None:
+    import shutil
+
+    from envs.export_assets import differing, scene_files
+
+    shutil.copytree(ASSETS_DIR / "icub", tmp_path / "icub")
+    robot = tmp_path / ROBOT_FILE
+    robot.write_text(robot.read_text().replace('friction="3.5"', 'friction="2.5"'))
+    files = {k: v for k, v in scene_files("004_sugar_box").items() if k.startswith("icub/")}
+    assert differing(files, tmp_path) == [ROBOT_FILE]
 
 
 @pytest.mark.parametrize("name", REAL_OBJECTS)
