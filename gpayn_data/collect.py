@@ -36,6 +36,9 @@ def parse_args(argv: list[str] | None) -> CollectConfig:
     ap.add_argument("--images", action="store_true", help="store head-camera video")
     ap.add_argument("--clip", action="store_true", help="store CLIP embeddings of the head camera")
     ap.add_argument("--resume", action="store_true", help="append to an existing dataset")
+    ap.add_argument("--repair", action="store_true",
+                    help="with --resume, repair a damaged dataset: keep its intact episodes, drop the rest (the run "
+                         "records them again); without it a damaged dataset is refused with what would be dropped")
     ap.add_argument("--checkpoint-every", type=int, default=20, help="episodes between finalizations")
     ap.add_argument("--max-episode-steps", type=int, default=2000,
                     help="episode cap (paper 2000); lower caps truncate the demos, e.g. for tiny test datasets")
@@ -46,8 +49,8 @@ def parse_args(argv: list[str] | None) -> CollectConfig:
     return CollectConfig(repo_id=a.repo, root=a.root, objects=[o for o in a.object.split(",") if o],
                          object_mass=a.object_mass,
                          generator=a.generator, episodes=a.episodes, seed=a.seed, workers=a.workers,
-                         images=a.images, clip=a.clip, resume=a.resume, checkpoint_every=a.checkpoint_every,
-                         max_episode_steps=a.max_episode_steps)
+                         images=a.images, clip=a.clip, resume=a.resume, repair=a.repair,
+                         checkpoint_every=a.checkpoint_every, max_episode_steps=a.max_episode_steps)
 
 
 def prepare(cfg: CollectConfig) -> tuple[bool, list[dict], dict | None]:
@@ -69,7 +72,7 @@ def prepare(cfg: CollectConfig) -> tuple[bool, list[dict], dict | None]:
     if not same:
         raise GpaynError(f"cannot resume {root}: it was collected with {collection['config']}, "
                          f"this run asks for {cfg.dataset_config()}")
-    rows = open_for_append(root)
+    rows = open_for_append(root, repair=cfg.repair)
     return rows is None, rows or [], collection
 
 

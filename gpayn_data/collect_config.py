@@ -45,6 +45,9 @@ class CollectConfig:
     clip: bool = False
     """Store the 512-d CLIP embedding of the head camera per frame (renders + encodes every step)."""
     resume: bool = False
+    repair: bool = False
+    """On resume, also repair damage a hard kill does not explain (``--repair``): keep the intact episodes, drop the
+    rest (recorded again). Without it such a dataset is refused, with what the repair would drop."""
     checkpoint_every: int = 20
     """Episodes between finalizations (bounds what a hard kill can lose)."""
     max_episode_steps: int = 2000

@@ -83,12 +83,12 @@ def main(argv: list[str] | None = None) -> int:
                     help="new dataset directory (--split: one sub-folder per split); must not exist")
     ap.add_argument("--out-repo", default=None, help="repo id of the new dataset (default <repo_id>_edited)")
     a = ap.parse_args(argv)
-    from lerobot.datasets import dataset_tools
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
     root = a.root or default_root(a.repo_id)
     if not (root / "meta" / "info.json").is_file():
         raise GpaynError(f"no dataset at {root} (give --root)")
+    from gpayn_data.integrity import require_intact
+
+    require_intact(root)  # before LeRobot opens it (it would try to download a file it cannot read)
     if a.out.exists():
         raise GpaynError(f"{a.out} already exists; choose a new --out (nothing was changed)")
     table = episodes(root=root)
@@ -100,6 +100,9 @@ def main(argv: list[str] | None = None) -> int:
             raise GpaynError("--delete would leave no episodes")
     else:
         splits = _parse_splits(a.split, total)
+    from lerobot.datasets import dataset_tools
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
     src = LeRobotDataset(a.repo_id, root=root, video_backend="pyav")
     if a.delete:
         dataset_tools.delete_episodes(src, dropped, output_dir=a.out, repo_id=a.out_repo or f"{a.repo_id}_edited")

@@ -52,6 +52,8 @@ class EnrichConfig:
     batch_size: int = 32
     """Images per CLIP forward pass."""
     resume: bool = False
+    repair: bool = False
+    """On ``resume``, repair a damaged output (keep its intact episodes, render the rest again), as ``collect``."""
     checkpoint_every: int = 20
     """Episodes between finalizations of the output (as ``collect``)."""
     clip_weights: str | None = None
@@ -106,6 +108,9 @@ class Source:
         info_path = self.root / "meta/info.json"
         if not info_path.is_file():
             raise GpaynError(f"no dataset at {self.root} (meta/info.json missing)")
+        from gpayn_data.integrity import require_intact
+
+        require_intact(self.root)
         self.collection = read_collection(self.root)
         if self.collection is None:
             raise GpaynError(f"{self.root} is not a gpayn dataset (no meta/gpayn_collection.json): enrich needs its "
@@ -183,6 +188,8 @@ def parse_args(argv: list[str] | None) -> EnrichConfig:
     ap.add_argument("--batch-size", type=int, default=32, help="images per CLIP forward pass (default 32)")
     ap.add_argument("--resume", action="store_true",
                     help="continue an interrupted (or extend an earlier) enrich into the existing output")
+    ap.add_argument("--repair", action="store_true",
+                    help="with --resume, repair a damaged output: keep its intact episodes, render the rest again")
     ap.add_argument("--checkpoint-every", type=int, default=20,
                     help="episodes between finalizations of the output (default 20)")
     ap.add_argument("--clip-weights", default=None,
@@ -197,7 +204,8 @@ def parse_args(argv: list[str] | None) -> EnrichConfig:
                         format="%(levelname)s %(name)s: %(message)s")
     return EnrichConfig(repo_id=a.repo, out_repo_id=a.out_repo, root=a.root, out_root=a.out_root, images=a.images,
                         clip=a.clip, workers=a.workers, device=a.device, batch_size=a.batch_size, resume=a.resume,
-                        checkpoint_every=a.checkpoint_every, clip_weights=a.clip_weights, push=a.push, hub=a.hub)
+                        repair=a.repair, checkpoint_every=a.checkpoint_every, clip_weights=a.clip_weights, push=a.push,
+                        hub=a.hub)
 
 
 def _out_config(src: Source, cfg: EnrichConfig) -> dict:
@@ -232,7 +240,7 @@ def prepare(cfg: EnrichConfig, src: Source) -> tuple[bool, list[dict], dict]:
     if collection["config"] != fresh["config"]:
         raise GpaynError(f"cannot resume {out}: it holds {collection['config']}, enriching {src.root} with "
                          f"{cfg.added()} gives {fresh['config']}")
-    rows = open_for_append(out)
+    rows = open_for_append(out, repair=cfg.repair)
     if rows is not None and len(rows) > src.num_episodes:
         raise GpaynError(f"{out} has {len(rows)} episodes, more than its source {src.root} ({src.num_episodes})")
     return rows is None, rows or [], collection

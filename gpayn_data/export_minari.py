@@ -209,6 +209,9 @@ def main(argv: list[str] | None = None) -> int:
     from gpayn_data.inspect import resolve_root
 
     root = resolve_root(a.repo, a.root)
+    from gpayn_data.integrity import require_intact
+
+    require_intact(root)
     dataset = export(root, a.dataset_id, obs_mode=a.obs, minari_root=a.minari_root, repo_id=a.repo,
                      data_format=a.data_format)
     with _minari_root(a.minari_root):

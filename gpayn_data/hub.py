@@ -257,6 +257,10 @@ def push(local_dir: str | os.PathLike[str], repo_id: str, *, repo_type: RepoType
     src = Path(local_dir).expanduser()
     if not src.is_dir():
         raise HubError(f"cannot push {src}: not a directory")
+    from gpayn_data.integrity import is_dataset, require_intact
+
+    if repo_type == "dataset" and is_dataset(src):
+        require_intact(src)  # a damaged dataset never becomes a revision
     if remote:
         return _push_remote(src, repo_id, repo_type, message, revision, exclude)
     files = _scan(src, exclude)  # before touching the hub: a refused push leaves nothing behind

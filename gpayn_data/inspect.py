@@ -5,7 +5,7 @@ dataset size: episodes, frames, success rate by object x generator, failure caus
 that produced it (LeRobot codebase, gpayn format and code, collection runs, hub revision when it was pulled from the
 local hub) and its size on disk. ``--root`` is the dataset directory itself, as for ``gpayn_data.collect``; without
 it the dataset is looked up at ``default_root(REPO_ID)``. Exit status 2 (one line on stderr) when there is no gpayn
-dataset there.
+dataset there, or when it is damaged (``gpayn_data.integrity``); ``--verify`` lists every problem of the dataset.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from typing import Any
 
 from envs.errors import cli_main
 from gpayn_data.hub import REVISION_FILE as HUB_REVISION_FILE
+from gpayn_data.integrity import require_intact, verify
 from gpayn_data.metadata import DatasetError, default_root, episodes, read_collection
 
 
@@ -66,6 +67,7 @@ def _size_mb(root: Path) -> float:
 def info(repo_id: str, root: str | Path | None = None) -> dict[str, Any]:
     """Everything ``inspect`` reports, as plain data (JSON-serialisable); raises ``DatasetError`` on bad input."""
     path = resolve_root(repo_id, root)
+    require_intact(path)  # before anything reads it: a damaged file gets one line naming it
     meta = _read_info(path)
     try:
         table = episodes(repo_id, path)
@@ -157,7 +159,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("repo_id", help="dataset repo id, e.g. local/icub_sugar")
     ap.add_argument("--root", type=Path, default=None, help="dataset directory (default datasets/<repo_id>)")
     ap.add_argument("--json", action="store_true", help="print the info as JSON instead of tables")
+    ap.add_argument("--verify", action="store_true",
+                    help="check every file and count of the dataset and list every problem (exit 2 if any)")
     a = ap.parse_args(argv)
+    if a.verify:
+        report = verify(resolve_root(a.repo_id, a.root))
+        print("\n".join(report.lines()))
+        if not report.ok:
+            n = len(report.problems)
+            raise DatasetError(f"{report.root} is damaged: {n} problem{'s' if n > 1 else ''}, listed above")
+        return 0
     data = info(a.repo_id, a.root)
     print(json.dumps(data, indent=2) if a.json else summary_text(data), end="" if not a.json else "\n")
     return 0

@@ -71,7 +71,14 @@ def code_version() -> str:
 
 def read_collection(root: Path) -> dict | None:
     path = Path(root) / COLLECTION_FILE
-    return json.loads(path.read_text()) if path.is_file() else None
+    return _read_json(path) if path.is_file() else None
+
+
+def _read_json(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise DatasetError(f"{path} does not parse as JSON ({exc}): the dataset is damaged") from None
 
 
 def write_collection(root: Path, collection: dict) -> None:
@@ -158,7 +165,7 @@ def _total_episodes(root: Path) -> int:
     info = Path(root) / "meta/info.json"
     if not info.is_file():
         raise DatasetError(f"no LeRobot dataset at {root} (meta/info.json missing)")
-    return int(json.loads(info.read_text())["total_episodes"])
+    return int(_read_json(info)["total_episodes"])
 
 
 def format_version(root: Path) -> int | None:

@@ -195,14 +195,15 @@ def _upgrade_to_v2(tmp: Path, source: Path, total_episodes: int) -> None:
     (tmp / LEGACY_EPISODES_FILE).unlink(missing_ok=True)
 
 
-def migrate(root: Path, out_root: Path, on_episode: Callable[[int], None] | None = None) -> Path:
-    """Write the current-format copy of the older gpayn dataset at ``root`` to ``out_root`` (which must not exist);
-    ``on_episode(k)`` is called as each episode is replayed."""
-    from gpayn_data.migrate_replay import upgrade_to_v3
-
+def check_source(root: Path, out_root: Path) -> tuple[int, dict]:
+    """(its gpayn format, its info.json) of a dataset that ``migrate`` can convert into ``out_root``; otherwise
+    ``GpaynError`` with one line (before anything is read beyond the metadata, or copied)."""
     root, out_root = Path(root), Path(out_root)
     if not (root / "meta/info.json").is_file():
         raise GpaynError(f"no LeRobot dataset at {root} (meta/info.json missing)")
+    from gpayn_data.integrity import require_intact
+
+    require_intact(root)  # a damaged file: one line naming it
     version = format_version(root)
     if version is None:
         raise GpaynError(f"{root} is not a gpayn dataset (no meta/gpayn_collection.json)")
@@ -216,6 +217,16 @@ def migrate(root: Path, out_root: Path, on_episode: Callable[[int], None] | None
     state = info["features"].get(F.STATE, {})
     if version == 1 and state.get("names") != F.LEGACY_STATE_NAMES + F.LEGACY_ENV_STATE_NAMES:
         raise GpaynError(f"{root}: {F.STATE} names {state.get('names')} are not format 1's")
+    return version, info
+
+
+def migrate(root: Path, out_root: Path, on_episode: Callable[[int], None] | None = None) -> Path:
+    """Write the current-format copy of the older gpayn dataset at ``root`` to ``out_root`` (which must not exist);
+    ``on_episode(k)`` is called as each episode is replayed."""
+    from gpayn_data.migrate_replay import upgrade_to_v3
+
+    root, out_root = Path(root), Path(out_root)
+    version, info = check_source(root, out_root)
     tmp = out_root.parent / f".{out_root.name}.migrating"
     if tmp.exists():
         shutil.rmtree(tmp)
@@ -248,8 +259,7 @@ def main(argv: list[str] | None = None) -> int:
     from tqdm import tqdm
 
     root = a.root or default_root(a.repo)
-    total = json.loads((root / "meta/info.json").read_text()).get("total_episodes") if (
-        root / "meta/info.json").is_file() else None
+    total = int(check_source(root, a.out_root)[1]["total_episodes"])  # refusals come before the progress bar
     with tqdm(total=total, unit="episode", desc="replay", dynamic_ncols=True) as bar:
         out = migrate(root, a.out_root, lambda _k: bar.update())
     print(f"migrated {a.repo} to gpayn format {FORMAT_VERSION}: {out}")  # noqa: T201 - the CLI's result

@@ -53,7 +53,7 @@ def _record_shard(cfg_dict: dict, root: Path, start: int, end: int, feats: dict,
     # one writer per shard at a time: a worker orphaned by a killed run finishes its episode before a resumed one
     with (root.parent / f"{root.name}.lock").open("w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
-        rows = open_for_append(root)
+        rows = open_for_append(root, repair=cfg.repair)
         writer = EpisodeWriter(f"local/{root.name}", root, feats, create=rows is None,
                                checkpoint_every=cfg.checkpoint_every, rows=rows)
         for row in writer.rows[len(writer.rows) - writer.recovered:]:
@@ -91,7 +91,7 @@ def collect_in_shards(cfg, feats: dict, create: bool, rows: list[dict], collecti
                                          "config": cfg.dataset_config()}))
     shard_roots = [shards / f"shard-{i:03d}" for i in range(len(blocks))]
     cfg_dict = {k: getattr(cfg, k) for k in ("repo_id", "root", "objects", "generator", "episodes", "seed",
-                                             "workers", "images", "clip", "resume", "checkpoint_every",
+                                             "workers", "images", "clip", "resume", "repair", "checkpoint_every",
                                              "max_episode_steps")}
     ctx = mp.get_context("spawn")
     q: mp.Queue = ctx.Queue()

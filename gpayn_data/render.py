@@ -296,6 +296,9 @@ def main(argv: list[str] | None = None) -> int:
         raise GpaynError(f"no dataset at {root}")
     if a.stride < 1:
         raise GpaynError(f"--stride must be >= 1, got {a.stride}")
+    from gpayn_data.integrity import require_intact
+
+    require_intact(root)
     n = len(episodes(root=root))
     for k in _episodes(a, n):
         path = render_episode(root, k, out / f"episode_{k:06d}_{a.camera}.mp4", a.camera, a.stride)

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import pandas as pd
+import pyarrow as pa
 import pyarrow.parquet as pq
 
 from envs.errors import GpaynError
@@ -69,6 +70,10 @@ class EpisodeSpool:
     def _files(self) -> list[tuple[int, Path]]:
         return sorted((int(p.stem), p) for p in self.dir.glob("*.pkl")) if self.dir.is_dir() else []
 
+    def indices(self) -> set[int]:
+        """The episode indices the spool holds."""
+        return {index for index, _ in self._files()}
+
     def pending(self, start: int) -> list[EpisodeRecord]:
         """The spooled episodes ``start, start + 1, ...`` (stopping at the first gap)."""
         out = []
@@ -90,22 +95,47 @@ class EpisodeSpool:
             self.dir.rmdir()
 
 
-def open_for_append(root: Path) -> list[dict] | None:
-    """The episode rows of the dataset at ``root`` after dropping its unfinalized tail, or None when nothing durable
-    is there (no dataset yet, or killed before its first finalization: the folder is removed) and it must be
-    created. The spool, outside the folder, keeps the finished episodes either way."""
+def open_for_append(root: Path, *, repair: bool = False) -> list[dict] | None:
+    """The episode rows of the dataset at ``root``, ready to take more episodes, or None when nothing durable is there
+    (no dataset yet, or killed before its first finalization: the folder is removed) and it must be created.
+
+    The dataset is checked first (``gpayn_data.integrity``). The torn tail a hard kill leaves (unfinalized files
+    whose episodes are all in the spool) is dropped here: the writer re-adds those episodes, so nothing is lost.
+    Any other damage (a finalized file cut or missing, counts that disagree) is repaired only with ``repair``
+    (``--repair``): the longest intact prefix of episodes is kept, the rest dropped (the resumed run records them
+    again, from the same seeds); without it ``DatasetError`` says, in one line, what the repair would keep and
+    lose, and nothing is changed."""
+    from gpayn_data.integrity import verify
     from gpayn_data.metadata import episodes, require_current_format
 
     root = Path(root)
-    if (root / "meta/info.json").is_file():
-        require_current_format(root)  # before any repair touches it
     if not (root / "meta/info.json").is_file():
+        held = sorted(str(p.relative_to(root)) for p in root.glob("**/*.parquet")) if root.exists() else []
+        if held:  # a dataset that lost its info.json, not one killed while LeRobot created it
+            raise GpaynError(f"cannot resume {root}: meta/info.json is missing but {len(held)} parquet files "
+                             f"({held[0]}, ...) are there; not repairable (nothing was changed)")
         if root.exists():
             shutil.rmtree(root)
         return None
-    kept = repair_dataset(root)
-    if kept >= 0:
-        log.warning("repaired %s after an unclean stop: %d finalized episodes kept", root, kept)
+    require_current_format(root)  # before any repair touches it
+    report = verify(root)
+    if not report.ok:
+        k, c, spooled = report.intact_episodes, report.claimed_episodes, EpisodeSpool(root).indices()
+        back = 0  # the dropped episodes the spool still holds: the writer re-adds them
+        while k + back < c and k + back in spooled:
+            back += 1
+        lost = c - k - back
+        torn_tail = c > k and lost == 0
+        if not report.repairable:
+            bad = next(p for p in report.problems if not p.repairable)
+            raise GpaynError(f"cannot resume {root}: {root / bad.path}: {bad.what}; not repairable (nothing was "
+                             "changed)")
+        if not (torn_tail or repair):
+            raise GpaynError(f"cannot resume {root}: {_repair_text(report, back, lost)}; pass --repair to do "
+                             "it (nothing was changed)")
+        kept = repair_dataset(root, report)
+        log.warning("repaired %s: %d intact episodes kept, %d to re-add from the spool, %d to record again", root,
+                    kept, back, lost)
     if not sorted((root / "meta/episodes").glob("chunk-*/file-*.parquet")):
         log.warning("%s holds no finalized episode; starting it again (finished episodes are in the spool)", root)
         shutil.rmtree(root)
@@ -113,30 +143,73 @@ def open_for_append(root: Path) -> list[dict] | None:
     return episodes(root=root).to_dict("records")
 
 
-def _parquet_ok(path: Path) -> bool:
-    try:
-        pq.ParquetFile(path)
-        return True
-    except Exception:  # noqa: BLE001 - any read failure means a broken file
-        return False
+def _repair_text(report, back: int, lost: int) -> str:  # noqa: ANN001 - an IntegrityReport
+    """What is wrong and exactly what ``--repair`` keeps and loses, in one line."""
+    from gpayn_data.integrity import episodes_text
+
+    first = report.problems[0]
+    more = f" (and {len(report.problems) - 1} more problems)" if len(report.problems) > 1 else ""
+    what = f"{report.root / first.path}: {first.what}{more}"
+    k, c = report.intact_episodes, report.claimed_episodes
+    if c <= k:
+        return (f"{what}; --repair keeps all {episodes_text(0, k)} ({report.intact_frames} frames), loses nothing "
+                "and rewrites the counts in meta/info.json and meta/stats.json")
+    frames = max(report.claimed_frames - report.intact_frames, 0)
+    dropped = f"--repair keeps {episodes_text(0, k)} ({report.intact_frames} frames) and drops {episodes_text(k, c)} "
+    if not back:
+        return f"{what}; {dropped}({frames} frames), which the resumed run records again"
+    return (f"{what}; {dropped}({frames} frames): {episodes_text(k, k + back)} come back from the spool, "
+            f"{episodes_text(k + back, c)} are lost and recorded again by the resumed run")
 
 
-def repair_dataset(root: Path) -> int:
-    """Drop the unfinalized tail of a dataset left by a hard kill; returns the number of episodes kept.
+def _write_parquet(path: Path, table: pa.Table) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    pq.write_table(table, tmp)
+    tmp.replace(path)
 
-    Footer-less parquet files (data and episode metadata) are deleted, together with data and video files that no
-    remaining episode references; ``info.json`` counters and ``stats.json`` are recomputed from what is left.
+
+def _keep_episodes_below(path: Path, k: int, sound: bool) -> None:
+    """Keep only the rows of episodes ``< k`` in one parquet file (data or meta/episodes); remove it if none is."""
+    if not sound:
+        log.warning("removing damaged file %s", path)
+        path.unlink()
+        return
+    episode = pq.read_table(path, columns=["episode_index"]).column("episode_index").to_numpy()
+    if (episode < k).all():
+        return
+    if not (episode < k).any():
+        log.warning("removing %s (only episodes from %d on: not kept)", path, k)
+        path.unlink()
+        return
+    log.warning("dropping episodes >= %d from %s", k, path)
+    table = pq.read_table(path)
+    _write_parquet(path, table.filter(pa.array(episode < k)))
+
+
+def repair_dataset(root: Path, report=None) -> int:  # noqa: ANN001 - an IntegrityReport (default: verify(root))
+    """Keep the intact episodes ``0..report.intact_episodes-1`` of a damaged dataset (e.g. the unfinalized tail a
+    hard kill leaves) and drop everything else; returns the number of episodes kept (-1: nothing to repair).
+
+    Damaged parquet files (data and episode metadata) are deleted, sound ones that also hold later episodes are
+    rewritten without them, data and video files that no kept episode references are deleted; ``info.json``
+    counters and ``stats.json`` are recomputed from what is left.
     """
     from lerobot.datasets.compute_stats import aggregate_stats
     from lerobot.datasets.utils import write_stats
 
+    from gpayn_data.integrity import parquet_footer, verify
+
     root = Path(root)
-    broken = [p for p in sorted(root.glob("**/*.parquet")) if p.parent.name != "meta" and not _parquet_ok(p)]
-    if not broken:
+    report = report if report is not None else verify(root)
+    if report.ok:
         return -1
-    for p in broken:
-        log.warning("removing unfinalized file %s", p)
-        p.unlink()
+    if not report.repairable:
+        bad = next(p for p in report.problems if not p.repairable)
+        raise GpaynError(f"cannot repair {root}: {root / bad.path}: {bad.what}")
+    k = report.intact_episodes
+    for p in sorted((root / "meta/episodes").glob("chunk-*/file-*.parquet")) + sorted(
+            (root / "data").glob("chunk-*/file-*.parquet")):
+        _keep_episodes_below(p, k, parquet_footer(p)[1] is None)
     meta_files = sorted((root / "meta/episodes").glob("chunk-*/file-*.parquet"))
     eps = pd.concat([pd.read_parquet(p) for p in meta_files]) if meta_files else pd.DataFrame()
     eps = eps.sort_values("episode_index").reset_index(drop=True) if len(eps) else eps

@@ -22,6 +22,7 @@ from envs.observation import ObsMode, observation_spec
 from envs.perception.flare import flare_from_episode_embeddings
 from envs.reward import UNLEARNABLE_CAUSES
 from gpayn_data import features as F
+from gpayn_data.integrity import require_intact
 from gpayn_data.metadata import DatasetError, default_root, episodes, require_current_format
 from gpayn_policies.buffer import Batch, ReplayBuffer
 from gpayn_policies.errors import ReplayBufferError
@@ -35,6 +36,7 @@ def check_dataset(root: Path, mode: ObsMode) -> dict:
     if not info_path.is_file():
         raise ReplayBufferError(f"no LeRobot dataset at {root} (meta/info.json missing)")
     try:
+        require_intact(root)  # every file opens and the counts agree, before anything reads the frames
         require_current_format(root)
     except DatasetError as e:
         raise ReplayBufferError(str(e)) from None

@@ -87,6 +87,10 @@ def main(argv: list[str] | None = None) -> int:
     for ckpt in a.checkpoints:
         if not (ckpt / "model.safetensors").is_file():
             raise GpaynError(f"{ckpt} is not a checkpoint folder (no model.safetensors)")
+    if a.dataset:
+        from gpayn_data.integrity import require_intact
+
+        require_intact(a.dataset)
     demo = demo_action_profile(a.dataset) if a.dataset else None
     if demo is not None:
         print(f"demos {a.dataset}: arm still on {100 * demo[1]:.0f} % of frames; mean |action| per dim "

@@ -114,8 +114,13 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(cfg.output)
     if (out / "checkpoints").exists() and not cfg.resume:
         raise GpaynError(f"{out} already holds a training run; pass --resume to continue it or choose --output")
-    from gpayn_policies.trainer import train
+    from gpayn_policies import methods
+    from gpayn_policies.trainer import dataset_root, train
 
+    if methods.get(cfg.method).demos != "none" and not cfg.resume and not cfg.dataset_revision:
+        from gpayn_policies.dataset_buffer import check_dataset
+
+        check_dataset(dataset_root(cfg), cfg.obs)  # a missing or damaged dataset: one line before any env starts
     print(f"final checkpoint: {train(cfg)}")
     return 0
 

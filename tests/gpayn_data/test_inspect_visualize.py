@@ -90,8 +90,8 @@ def test_inspect_info_versions_and_hub_revision(state_ds: Path, tmp_path: Path) 
     assert d["versions"]["code_version"].startswith("0.")
     assert d["versions"]["hub_revision"] is None
     feats = {f["name"]: (f["dtype"], f["shape"]) for f in d["features"]}
-    assert feats["observation.state"] == ("float32", [20]) and feats["observation.environment_state"] == (
-        "float32", [3]) and not any(k.startswith("episode.") for k in feats)
+    assert feats["observation.state"] == ("float32", [32]) and feats["observation.environment_state"] == (
+        "float32", [13]) and not any(k.startswith("episode.") for k in feats)
     assert d["size_mb"] > 0 and json.dumps(d)  # JSON-serialisable
     # A pull records its revision and inspect shows it.
     from gpayn_data import hub
