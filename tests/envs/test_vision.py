@@ -22,7 +22,10 @@ def test_flare_stacking_follows_the_reference() -> None:
 
 
 def test_offline_fallback_says_which_weights(encoder: ClipEncoder) -> None:
-    assert encoder.source in ("random-init", "pretrained:openai") or encoder.source.startswith("file:")
+    from envs.perception.clip_flare import FALLBACK, clip_identity
+
+    assert encoder.source in (FALLBACK, "pretrained:openai") or encoder.source.startswith("file:")
+    assert encoder.source == clip_identity()  # what datasets and checkpoints record, without loading a model
 
 
 def test_missing_weights_file_is_a_clear_error(tmp_path) -> None:
