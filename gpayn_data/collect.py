@@ -84,10 +84,9 @@ def run(cfg: CollectConfig) -> int:
     create, rows, collection = prepare(cfg)
     if cfg.clip:  # which CLIP makes the features: recorded, and never mixed with another's on --resume
         from envs.perception.clip_flare import clip_identity
-        from gpayn_data.metadata import FORMAT_VERSION, claim_clip
+        from gpayn_data.metadata import claim_clip, new_collection
 
-        collection = claim_clip(collection or {"format_version": FORMAT_VERSION, "config": cfg.dataset_config(),
-                                               "runs": []}, clip_identity(), cfg.root)
+        collection = claim_clip(collection or new_collection(cfg.dataset_config()), clip_identity(), cfg.root)
     done = len(rows)
     if done >= cfg.episodes and not _shards_dir(cfg).exists():
         print(f"{cfg.root}: already has {done} episodes (target {cfg.episodes}); nothing to do")

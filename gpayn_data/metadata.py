@@ -95,8 +95,13 @@ def write_collection(root: Path, collection: dict) -> None:
         info_path.write_text(json.dumps(info, indent=4))
 
 
+def new_collection(config: dict) -> dict:
+    """The collection record of a dataset that has no run yet."""
+    return {"format_version": FORMAT_VERSION, "config": config, "runs": []}
+
+
 def start_run(collection: dict | None, config: dict, episodes_before: int) -> dict:
-    collection = collection or {"format_version": FORMAT_VERSION, "config": config, "runs": []}
+    collection = collection or new_collection(config)
     collection["runs"].append({"code_version": code_version(), "started": _now(), "finished": None,
                                "status": "running", "episodes_before": episodes_before, "episodes_after": None,
                                "config": config})

@@ -21,6 +21,7 @@ import pyarrow.parquet as pq
 
 from envs.errors import GpaynError
 from gpayn_data import features as F
+from gpayn_data.migrate import _list_column
 
 COLUMNS = {F.STATE: (0, len(F.STATE_NAMES)), F.ENV_STATE: (len(F.STATE_NAMES), len(F.RECORD_LAYOUT))}
 """Format-3 column -> its slice of the record."""
@@ -51,12 +52,6 @@ def replay_records(root: Path, on_episode: Callable[[int], None] | None = None) 
     finally:
         cache.close()
     return out
-
-
-def _list_column(arr: np.ndarray) -> pa.Array:
-    flat = pa.array(np.ascontiguousarray(arr, dtype=np.float32).ravel())
-    offsets = pa.array(np.arange(0, arr.size + 1, arr.shape[1], dtype=np.int32))
-    return pa.ListArray.from_arrays(offsets, flat)
 
 
 def _frame_values(table: pa.Table, records: dict[int, np.ndarray]) -> dict[str, np.ndarray]:

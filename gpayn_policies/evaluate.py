@@ -35,15 +35,13 @@ def main(argv: list[str] | None = None) -> int:
         raise GpaynError(f"--episodes must be >= 1, got {a.episodes}")
     if a.video_stride < 1:
         raise GpaynError(f"--video-stride must be >= 1, got {a.video_stride}")
-    from gpayn_policies.checkpoint import from_pretrained, resolve
+    from gpayn_policies.checkpoint import check_clip, from_pretrained, resolve
     from gpayn_policies.evaluation import EVAL_SEED_BASE, evaluate_policy
     from gpayn_policies.train_config import TrainConfig
     from gpayn_policies.trainer import clip_encoder, make_envs, policy_observation
 
     path = resolve(a.checkpoint)
     agent, config = from_pretrained(path)
-    from gpayn_policies.checkpoint import check_clip
-
     check_clip(config, path)
     tc = json.loads((path / "train_config.json").read_text()) if (path / "train_config.json").is_file() else {}
     if tc and config.get("obs_mode"):  # a pre-format-3 ``state`` checkpoint reads today's ``proprio`` inputs

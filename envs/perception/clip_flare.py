@@ -61,16 +61,23 @@ def _file_hash(path: str, size: int, mtime_ns: int) -> str:
 
 
 def _file_identity(path: str) -> str:
-    st = Path(path).stat()
-    return f"file:{Path(path).resolve()}#sha256={_file_hash(str(Path(path).resolve()), st.st_size, st.st_mtime_ns)}"
+    resolved = Path(path).resolve()
+    st = resolved.stat()
+    return f"file:{resolved}#sha256={_file_hash(str(resolved), st.st_size, st.st_mtime_ns)}"
+
+
+def _weights_file(weights: str | None) -> str | None:
+    """The weights file in use: ``weights``, else ``GPAYN_CLIP_WEIGHTS``, else None; a named file must exist."""
+    path = weights or os.environ.get("GPAYN_CLIP_WEIGHTS")
+    if path and not Path(path).is_file():
+        raise FileNotFoundError(f"CLIP weights file not found: {path}")
+    return path or None
 
 
 def clip_identity(weights: str | None = None) -> str:
     """The ``source`` a ``ClipEncoder(weights)`` built here would have, without building it (a file is hashed)."""
-    path = weights or os.environ.get("GPAYN_CLIP_WEIGHTS")
+    path = _weights_file(weights)
     if path:
-        if not Path(path).is_file():
-            raise FileNotFoundError(f"CLIP weights file not found: {path}")
         return _file_identity(path)
     return "pretrained:openai" if _hub_reachable() else FALLBACK
 
@@ -78,10 +85,8 @@ def clip_identity(weights: str | None = None) -> str:
 def _load_model(weights: str | None) -> tuple[torch.nn.Module, str]:
     import open_clip
 
-    path = weights or os.environ.get("GPAYN_CLIP_WEIGHTS")
+    path = _weights_file(weights)
     if path:
-        if not Path(path).is_file():
-            raise FileNotFoundError(f"CLIP weights file not found: {path}")
         model = open_clip.create_model(ARCH, pretrained=str(path))
         return model, _file_identity(path)
     if _hub_reachable():
