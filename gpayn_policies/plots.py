@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import zlib
 from pathlib import Path
 
 import matplotlib
@@ -32,14 +33,20 @@ def learning_curve(history: list[dict], path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def method_style(name: str) -> tuple[str, str]:
+def method_style(name: str, variants: tuple[str, ...] = ()) -> tuple[str, str]:
     """(colour, marker) of a method, fixed by name so a method looks the same in every panel and figure whichever
-    subset of methods a pair ran: G-PAYN first (blue, as in every figure so far), then the registry's order;
-    unregistered names follow."""
+    subset of methods a pair ran: G-PAYN first (blue, as in every figure so far), then the registry's order.
+    Unregistered names (``--variant`` labels) follow: the ``variants`` of one figure in their order, so no two of
+    them share a style there; a name not listed gets a slot from a stable hash of it."""
     from gpayn_policies.methods import available
 
     names = ["gpayn", *(n for n in available() if n != "gpayn")]
-    i = names.index(name) if name in names else len(names) + sum(map(ord, name)) % 4
+    if name in names:
+        i = names.index(name)
+    elif name in variants:
+        i = len(names) + variants.index(name)
+    else:
+        i = len(names) + zlib.crc32(name.encode()) % 4
     return f"C{i % 10}", "osD^vPX*"[i % 8]
 
 
@@ -49,16 +56,18 @@ def comparison(results: dict, path: Path, title: str, ax: plt.Axes | None = None
     (its dataset's rate) and, when ``results`` has one, a dotted line (its rate on the evaluation states).
     With ``ax`` it draws into that panel (grids of pairs) instead of writing ``path``. The legend sits right of the
     axes: inside, it hid curves once a pair had five methods."""
+    from gpayn_policies.methods import available
     from gpayn_policies.results import t_interval
 
     own = ax is None
     if own:
         fig, ax = plt.subplots(figsize=(10.5, 5))
+    variants = tuple(sorted(n for n in results["methods"] if n not in available()))
     for name, m in results["methods"].items():
         curves = [c for c in m["seeds"].values() if c["steps"]]
         if not curves:
             continue
-        color, marker = method_style(name)
+        color, marker = method_style(name, variants)
         n = min(len(c["steps"]) for c in curves)  # seeds still running have fewer evaluations
         steps = curves[0]["steps"][:n]
         values = np.array([c["success"][:n] for c in curves])

@@ -29,3 +29,9 @@ def test_colour_follows_the_name_not_the_order():
         plt.close(fig)
     assert colours[0]["gpayn"] == colours[1]["gpayn"] and colours[0]["awac"] == colours[1]["awac"]
     assert colours[0]["gpayn"] != colours[0]["awac"]
+
+
+def test_variants_of_one_figure_never_share_a_style():
+    variants = tuple(sorted(["gpayn_proprio", "gpayn_df50", "gpayn_n3", "gpayn_ln"]))
+    styles = [method_style(n, variants) for n in variants] + [method_style(n) for n in available()]
+    assert len(set(styles)) == len(styles)
