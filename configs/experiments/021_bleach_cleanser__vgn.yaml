@@ -32,8 +32,10 @@ budgets:
       max_episode_steps: 1000
       # initial_alpha / target_entropy: the paper's 1.0 / -15 assume 5e5 updates; this budget makes 1e4, where alpha
       # would still be ~0.2 at the end and the policy near uniform (docs/learning.md, section 1)
+      # n_step: 3-step returns (the paper: 1-step): on the sugar box with the Markov state they lift G-PAYN's last-3
+      # success from 0.51 to 0.67 over 3 seeds and cut moved objects from 0.18 to 0.02 (docs/learning.md, section 18)
       sac: {hidden_sizes: [256, 256], batch_size: 256, buffer_size: 200000, matmul_precision: auto,
-            initial_alpha: 0.01, target_entropy: -7.5}
+            initial_alpha: 0.01, target_entropy: -7.5, n_step: 3}
       # rlpd, ibrl: 2 critic steps and 1 actor step per 10 env steps (published: 20 + 1 per env step for rlpd,
       # 2.5 + 0.5 for ibrl): what 2 cores afford with 10 (rlpd) or 5 (ibrl) critics, 1-1.4x the learner time of
       # the former 2-critic rlpd at 1 update per 2 steps; ibrl's BC: 20k updates of a 3 x 256 net (published 100k,
