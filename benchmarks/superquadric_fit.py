@@ -39,10 +39,11 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-import envs.icub_grasp_env as env_module
+import envs.episode_start as env_module  # the reset sequence's mujoco (min-jerk steps timed)
 from envs import ICubGraspEnv
 from envs.grasping import superquadric as sq
 from envs.grasping.base import GraspScene
+from envs.grasping.superquadric_shape import Superquadric
 
 ROOT = Path(__file__).resolve().parents[1]
 OBJECTS = "004_sugar_box,006_mustard_bottle,010_potted_meat_can,021_bleach_cleanser"
@@ -94,7 +95,7 @@ def baseline_fit(rev: str) -> Callable | None:
 PARAMS = ("center", "axes", "eps", "rotation")
 
 
-def param_diffs(fits_a: list[sq.Superquadric], fits_b: list[sq.Superquadric]) -> dict[str, float]:
+def param_diffs(fits_a: list[Superquadric], fits_b: list[Superquadric]) -> dict[str, float]:
     """Largest absolute difference of each parameter over all pairs of fits."""
     return {k: max(float(np.abs(getattr(a, k) - getattr(b, k)).max()) for a, b in zip(fits_a, fits_b, strict=True))
             for k in PARAMS}

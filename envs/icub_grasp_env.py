@@ -4,7 +4,8 @@ Action (15, [-1, 1]): Cartesian delta of the end-effector target (+-2 mm, +-0.01
 it to torso pitch/yaw and the 7 arm joints) and 9 finger deltas relative to the *measured* actuator positions
 (+-0.2, pinky +-0.4). One step = 5 x 5 ms physics steps (40 Hz). Reset places the object at a random pose, asks the
 grasp generator for a grasp pose and moves the hand, through a hidden sequence (IK to the 10 cm pre-grasp, 50-step
-minimum-jerk move, 50 x 1 mm approach), to the 5 cm pre-grasp pose with the fingers open (spec 2.7).
+minimum-jerk move, 50 x 1 mm approach), to the 5 cm pre-grasp pose with the fingers open (spec 2.7); that sequence
+is ``envs.episode_start``, this module the Gymnasium env around it.
 """
 
 from __future__ import annotations
@@ -19,9 +20,9 @@ import numpy as np
 
 from envs import constants as C
 from envs.config import EnvConfig
-from envs.episode_start import EpisodeStart
+from envs.episode_start import EpisodeStart, attempt_start, give_up_start
 from envs.errors import GpaynError
-from envs.grasping import GraspProposal, GraspScene, NoGraspFound, make_generator
+from envs.grasping import GraspProposal, make_generator
 from envs.ik import ArmIK
 from envs.objects import resolve_object
 from envs.observation import observation_spec
@@ -33,18 +34,14 @@ from envs.rotations import (
     matrix_to_rot6d,
     matrix_to_rotvec,
     matrix_to_ypr,
-    yaw_matrix,
     ypr_to_matrix,
 )
 from envs.scene import build_scene
 
 log = logging.getLogger(__name__)
 
-_MINJERK_STEPS, _MINJERK_HORIZON = 50, 40
 _INSTABILITY_WARNINGS = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
                                            mujoco.mjtWarning.mjWARN_BADQPOS)]
-_PREAPPROACH_STEPS = 50
-_SETTLE_SUBSTEPS = 20
 
 
 def _action_scale() -> np.ndarray:
@@ -294,7 +291,7 @@ class ICubGraspEnv(gym.Env):
                 break
             log.debug("reset attempt %d found no reachable grasp; resampling the object pose", attempt)
         else:
-            self._give_up_reset(seed)
+            give_up_start(self, seed)
         self.steps = 0
 
     def first_observation(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -317,94 +314,9 @@ class ICubGraspEnv(gym.Env):
         """Continue from a captured ``start_episode`` as if it had run here (bit for bit; tested)."""
         start.restore(self)
 
-    def _give_up_reset(self, seed: int | None) -> None:
-        """No reachable grasp on any of ``max_reset_attempts`` object poses: rather than raise out of ``reset`` (which
-        would stop a vector env, a collection or a training run), start an episode that ends at its first step with
-        cause ``no_reachable_grasp`` (truncated, reward 0, nothing simulated). The robot waits in its initial posture
-        beside the last object pose; the proposal is a placeholder at the object (score -inf)."""
-        log.warning("no reachable grasp for %s after %d object poses (generator %s, seed %s): the episode ends at its "
-                    "first step with cause %s", self.object.name, self.config.max_reset_attempts,
-                    self.generator.name, seed, NO_GRASP_CAUSE)
-        m, d = self.model, self.data
-        pose = self._object_init_pose.copy()
-        mujoco.mj_resetData(m, d)
-        d.qpos[:] = self._init_qpos
-        d.ctrl[:] = self._init_ctrl
-        d.qpos[self._obj_qadr:self._obj_qadr + 7] = pose
-        mujoco.mj_forward(m, d)
-        self._no_grasp = True
-        centre = pose[:3].copy()
-        self.proposal = GraspProposal(position=centre, rotation=np.eye(3), object_center=centre,
-                                      score=-math.inf, generator=self.generator.name)
-        self._object_center = centre
-        self._object_center_f32 = centre.astype(np.float32)
-        pos, rot = self.eef_pose()
-        self._target_pos, self._target_ypr = pos, matrix_to_ypr(rot)
-        self._n_contacts, self._touched_2 = 0, False
-        self._dist = self._hand_axis_distance()
-        self._lift_target_z = pose[2] + C.LIFT_HEIGHT
-
-    def _place_object(self) -> None:
-        rng = self.np_random
-        x = rng.uniform(*C.OBJECT_X_RANGE)
-        y = rng.uniform(*C.OBJECT_Y_RANGE)
-        yaw = rng.uniform(0.0, 2 * np.pi)
-        self.data.qpos[self._obj_qadr:self._obj_qadr + 3] = (x, y, C.TABLE_TOP_Z + self.object.rest_height + 1e-3)
-        self.data.qpos[self._obj_qadr + 3:self._obj_qadr + 7] = matrix_to_quat(yaw_matrix(yaw))
-
     def _try_reset(self) -> bool:
-        m, d = self.model, self.data
-        mujoco.mj_resetData(m, d)
-        d.qpos[:] = self._init_qpos
-        d.ctrl[:] = self._init_ctrl
-        self._place_object()
-        mujoco.mj_forward(m, d)
-        mujoco.mj_step(m, d, nstep=_SETTLE_SUBSTEPS)
-        self._object_init_pose = np.concatenate([self.object_pos, self.object_quat])
-        # The generator gets its own stream drawn from the episode's seed, so a proposal depends only on the seed
-        # (not on how many episodes this env instance ran before: workers and resumes give the same episodes).
-        gen_rng = np.random.default_rng(int(self.np_random.integers(0, 2**63 - 1)))
-        scene = GraspScene(m, d, self.object, self.ik, self._arm_q0.copy(), gen_rng, render_depth=self._render_depth)
-        try:
-            proposal = self.generator.propose(scene)
-        except NoGraspFound as exc:
-            log.debug("%s", exc)
-            return False
-        p10 = proposal.pregrasp_position(0.10)
-        if self.reuse_check_ik:  # superquadric and vgn checked this very solve (same start and target)
-            res = scene.reset_ik(p10, proposal.rotation)
-        else:
-            self.ik.set_qpos(self._arm_q0)
-            res = self.ik.solve_reset(p10, proposal.rotation)
-        if not res.success:
-            return False
-        self.proposal = proposal
-        self._object_center = proposal.object_center.copy()
-        self._object_center_f32 = self._object_center.astype(np.float32)
-        # Minimum-jerk joint-space move to the 10 cm pre-grasp (fingers held open).
-        q0, qf = d.ctrl[self._ik_act].copy(), res.qpos
-        for i in range(1, _MINJERK_STEPS + 1):
-            tau = min(i / _MINJERK_HORIZON, 1.0)
-            d.ctrl[self._ik_act] = q0 + (qf - q0) * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)
-            mujoco.mj_step(m, d, nstep=C.N_SUBSTEPS)
-        self._target_pos = p10.copy()
-        self._target_ypr = matrix_to_ypr(proposal.rotation)
-        self._n_contacts, self._touched_2 = 0, False
-        self._dist = self._hand_axis_distance()
-        self._lift_target_z = self._object_init_pose[2] + C.LIFT_HEIGHT
-        # 50 x 1 mm along the approach line to the 5 cm pre-grasp, through the normal step (not counted).
-        delta = np.zeros(C.ACTION_DIM)
-        delta[:3] = (proposal.pregrasp_position() - p10) / _PREAPPROACH_STEPS
-        for _ in range(_PREAPPROACH_STEPS):
-            ik_failed = self._apply(delta)
-            self._update_contacts()
-            if ik_failed or self._unstable or self.object_pos[2] < C.MOVED_OBJECT_HEIGHT:
-                return False
-        # The derived quantities (sites, contacts, sensors) of the state the episode starts from, not of the last
-        # substep's start: the first observation then describes that state, and a restored state (mj_setState +
-        # mj_forward, ``EpisodeStart``) reproduces it exactly. mj_forward leaves the integration state as it is.
-        mujoco.mj_forward(m, d)
-        return True
+        """One start attempt at a new object pose (``episode_start.attempt_start``); False: try another pose."""
+        return attempt_start(self)
 
     def step(self, action: np.ndarray):
         if self.proposal is None:

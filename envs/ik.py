@@ -1,35 +1,32 @@
 """Cartesian IK for the iCub right arm: end-effector pose target -> torso pitch/yaw + 7 arm joint targets.
 
-Built on ``mink`` (differential IK on a MuJoCo model, joint limits as QP constraints, daqp solver). The IK runs on
-its own 9-dof kinematic model of the same robot (torso_roll removed, as the reference's iKin chain blocks it; torso
-pitch capped at 0.5 rad), so the simulation's fingers and object never enter the QP. Each solve is warm-started from
-the previous solution. Failure = position residual >= 3 cm (orientation is not part of the test, as in iKin).
+Built on ``mink`` (differential IK on a MuJoCo model, joint limits as QP constraints, daqp solver), on the IK's own
+9-dof model of the robot (``envs.ik_chain``). Each solve is warm-started from the previous solution. Failure =
+position residual >= 3 cm (orientation is not part of the test, as in iKin).
 
 Per-step tracking (``solve``) is a few damped-least-squares iterations; only when they leave more than 2 mm (a target
 beyond reach or against the joint limits) mink's QP takes over. That QP runs only while it gains >= 0.1 mm per
 iteration and keeps its best iterate, except before declaring a failure, where it gets the full schedule (30
 iterations, stopped after 20 without gain). ``ArmIK.stats`` counts solves, fallbacks, QP iterations and failures.
 
-The QP iterations go through ``_QPStep``, a bit-identical transcription of ``mink.solve_ik`` for this one problem
-(~3x cheaper per iteration; the reachability checks of a reset run ~200 of them); ``ArmIK.fast_qp = False`` calls
-mink instead.
+The QP iterations go through ``envs.ik_qp.QPStep``, a bit-identical transcription of ``mink.solve_ik`` for this one
+problem (~3x cheaper per iteration; the reachability checks of a reset run ~200 of them); ``ArmIK.fast_qp = False``
+calls mink instead.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from ctypes import c_int
 from dataclasses import asdict, dataclass, replace
 
-import daqp
 import mink
 import mujoco
 import numpy as np
 
 from envs import constants as C
-from envs.robot.hand import EEF_POS, EEF_QUAT
-from envs.robot.icub import load_icub_upper_body
+from envs.ik_chain import ik_model
+from envs.ik_qp import QPStep
 
 READY_POSTURE = np.array([0.3, 0.0, -0.8, 0.4, 0.3, 1.0, -0.3, 0.0, 0.0])
 """A reaching posture over the table (torso pitch/yaw + 7 arm joints), the IK's fallback start."""
@@ -82,122 +79,12 @@ class IKStats:
             setattr(self, name, value)
 
 
-def _ik_model() -> mujoco.MjModel:
-    spec = load_icub_upper_body()
-    for name in ("torso_roll", *C.NECK_JOINTS):
-        spec.delete(spec.joint(name))
-    spec.joint("torso_pitch").range = [C.JOINT_RANGE["torso_pitch"][0], C.IK_TORSO_PITCH_MAX]
-    hand = spec.body("r_hand")
-    eef = spec.body(C.EEF_BODY) or hand.add_body(name=C.EEF_BODY)
-    eef.pos, eef.quat = list(EEF_POS), list(EEF_QUAT)
-    eef.add_site(name=C.EEF_SITE)
-    model = spec.compile()
-    names = tuple(model.joint(i).name for i in range(model.njnt))
-    if names != C.IK_JOINTS:
-        raise RuntimeError(f"IK model joints {names} differ from {C.IK_JOINTS}")
-    return model
-
-
-class _QPStep:
-    """mink's ``solve_ik(cfg, [frame_task, posture_task], 1.0, solver="daqp", damping, limits=[joint limits])`` for
-    this IK's one problem shape, with the same arithmetic in the same order and the same daqp call, so its
-    velocity is bit-for-bit mink's (``tests/envs/test_ik.py`` checks that on many configurations and targets).
-
-    mink builds that QP through generic layers (task and limit objects, ``qpsolvers.Problem``, the solver
-    dispatch, a limit check that only logs): about 2/3 of an iteration's time on this 9-joint arm. Here the
-    constant parts (the limits' projection, ``daqp``'s sense and lower-bound vectors) are made once and the
-    stacked arrays are filled in place. ``available`` is False where the problem is not the shape this covers
-    (then ``ArmIK`` uses mink).
-    """
-
-    def __init__(self, model: mujoco.MjModel, task: mink.FrameTask, posture: mink.PostureTask,
-                 limit: mink.ConfigurationLimit, damping: float) -> None:
-        from mink.lie import _lie_ops_c as native  # mink's native SE(3) ops (mink uses them when importable)
-
-        self.model, self.task, self.posture, self.damping = model, task, posture, damping
-        self._native = native
-        nv = model.nv
-        self.available = (
-            model.nq == nv and model.neq == 0 and task.frame_type == "site"
-            and bool(np.all(model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE)) and bool(np.all(model.jnt_limited))
-            and posture._v_ids is None and len(limit._ball_qposadr) == 0 and limit.projection_matrix is not None
-            and getattr(mink.configuration, "_native", None) is not None
-            and getattr(mink.tasks.frame_task, "_native", None) is not None)
-        self._site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, task.frame_name)
-        self._limit = limit
-        self._G = np.vstack([limit.projection_matrix, -limit.projection_matrix])
-        m = len(limit.indices)
-        self._blower = np.full(2 * m, -1e30)
-        self._sense = np.zeros(2 * m, dtype=c_int)
-        self._eye = np.eye(nv)
-        # Work arrays: W stacks the weighted Jacobians (task rows, then posture rows) as mink's np.vstack does, e
-        # the weighted errors as its np.concatenate, h the limits as its np.hstack (same values, same layout).
-        self._W = np.empty((6 + nv, nv))
-        self._e = np.empty(6 + nv)
-        self._h = np.empty(2 * m)
-        self._jac = np.empty((6, nv))
-        self._qvel = np.empty(nv)
-        self._dq_max, self._dq_min = np.empty(nv), np.empty(nv)
-        self._m = m
-
-    def frame_error(self, cfg: mink.Configuration) -> tuple[np.ndarray, np.ndarray]:
-        """The site pose (wxyz_xyz) and ``FrameTask.compute_error`` at the configuration (the same values)."""
-        data = cfg.data
-        frame = self._native.xmat_xpos_to_wxyz_xyz(data.site_xmat[self._site], data.site_xpos[self._site])
-        return frame, self._native.se3_rminus(self.task.transform_target_to_world.wxyz_xyz, frame)
-
-    def velocity(self, cfg: mink.Configuration, frame: np.ndarray | None = None,
-                 error: np.ndarray | None = None) -> np.ndarray:
-        """The QP step at the configuration; ``frame, error``: its ``frame_error`` if already computed."""
-        native, model, data = self._native, self.model, cfg.data
-        task, posture, limit = self.task, self.posture, self._limit
-        nv, W, e = model.nv, self._W, self._e
-        q = data.qpos
-        # FrameTask._error_and_jacobian + Task._weighted_residual
-        xmat = data.site_xmat[self._site]
-        if frame is None or error is None:
-            frame, error = self.frame_error(cfg)
-        jac = self._jac
-        mujoco.mj_jacSite(model, data, jac[:3], jac[3:], self._site)
-        jac = native.se3_rotation_adjoint_from_xmat(xmat) @ jac
-        target = task.transform_target_to_world.wxyz_xyz
-        jacobian = -native.se3_jlog(native.se3_inverse_multiply(target, frame)) @ jac
-        np.multiply(task.cost, -task.gain * error, out=e[:6])
-        np.multiply(task.cost[:, None], jacobian, out=W[:6])
-        mu_task = task.lm_damping * float(e[:6] @ e[:6])
-        # PostureTask.compute_error / compute_jacobian + Task._weighted_residual
-        qvel = self._qvel
-        mujoco.mj_differentiatePos(model, qvel, 1.0, posture.target_q, q)
-        np.multiply(posture.cost, -posture.gain * qvel, out=e[6:])
-        np.multiply(posture.cost[:, None], self._eye, out=W[6:])
-        mu_posture = posture.lm_damping * float(e[6:] @ e[6:])
-        # solve_ik._compute_qp_objective
-        mu_total = 0.0
-        mu_total += mu_task
-        mu_total += mu_posture
-        H = W.T @ W
-        c = -(e @ W)
-        H.flat[:: nv + 1] += self.damping + mu_total
-        # ConfigurationLimit.compute_qp_inequalities
-        dq_max, dq_min, h, m = self._dq_max, self._dq_min, self._h, self._m
-        mujoco.mj_differentiatePos(model, dq_max, 1.0, q, limit.upper)
-        mujoco.mj_differentiatePos(model, dq_min, 1.0, limit.lower, q)
-        np.multiply(limit.gain, dq_max[limit.indices], out=h[:m])
-        np.multiply(limit.gain, dq_min[limit.indices], out=h[m:])
-        # qpsolvers' daqp_solve_problem (inequalities only)
-        x, _, exitflag, _ = daqp.solve(H, c, self._G.copy(), h.copy(), self._blower.copy(), self._sense.copy(),
-                                       primal_start=None)
-        if exitflag <= 0:
-            raise mink.NoSolutionFound("daqp")
-        return x / 1.0
-
-
 class ArmIK:
     """Differential IK with warm start. ``solve`` for per-step tracking, ``solve_reset`` for long moves."""
 
     def __init__(self, *, position_cost: float = 1.0, orientation_cost: float = 0.5, tol_pos: float = 5e-4,
                  tol_rot: float = 5e-3, step_iterations: int = 3, reset_iterations: int = 300) -> None:
-        self.model = _ik_model()
+        self.model = ik_model()
         self.configuration = mink.Configuration(self.model)
         self.task = mink.FrameTask(C.EEF_SITE, "site", position_cost=position_cost,
                                    orientation_cost=orientation_cost, lm_damping=1e-3)
@@ -219,9 +106,9 @@ class ArmIK:
         self._q_lo, self._q_hi = self.model.jnt_range[:, 0].copy(), self.model.jnt_range[:, 1].copy()
         self.stats = IKStats()
         """Counters since construction or the last ``reset_stats``."""
-        self._qp = _QPStep(self.model, self.task, self.posture, self.limits[0], damping=1e-4)
+        self._qp = QPStep(self.model, self.task, self.posture, self.limits[0], damping=1e-4)
         self.fast_qp = self._qp.available
-        """QP iterations through ``_QPStep`` (bit-identical to ``mink.solve_ik``, ~3x cheaper); False: mink's."""
+        """QP iterations through ``QPStep`` (bit-identical to ``mink.solve_ik``, ~3x cheaper); False: mink's."""
 
     def reset_stats(self) -> IKStats:
         """Zero ``stats``; returns a copy of the counts before (e.g. for a periodic log line)."""

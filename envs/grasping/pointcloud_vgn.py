@@ -37,14 +37,9 @@ import numpy as np
 from envs import constants as C
 from envs.errors import GpaynError
 from envs.grasping.base import GraspProposal, GraspScene, NoGraspFound, Timer, first_reachable
-from envs.grasping.superquadric import (
-    MAX_GRASP_WIDTH,
-    RESTING_TOLERANCE,
-    footprint_rectangle,
-    scene_cloud,
-    thumb_back_shift,
-    width_score,
-)
+from envs.grasping.superquadric import scene_cloud
+from envs.grasping.superquadric_fit import RESTING_TOLERANCE, footprint_rectangle
+from envs.grasping.superquadric_grasps import MAX_GRASP_WIDTH, thumb_back_shift, width_score
 from envs.grasping.true_pose import PALM_ABOVE_TOP
 from envs.perception.pointcloud import EmptyPointCloud
 

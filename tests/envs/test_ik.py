@@ -106,7 +106,7 @@ def _random_targets(rng: np.random.Generator, n: int) -> list[tuple[np.ndarray, 
 
 
 def test_fast_qp_step_is_mink_solve_ik_bit_for_bit() -> None:
-    """``_QPStep.velocity`` returns exactly mink's ``solve_ik`` velocity: inside the limits, on them, posture
+    """``QPStep.velocity`` returns exactly mink's ``solve_ik`` velocity: inside the limits, on them, posture
     targets zero or not, reachable and unreachable targets."""
     import mink
 

@@ -1,7 +1,7 @@
 """The cheaper reset gives the same resets as before.
 
 Today's reset renders the generators' depth and segmentation in one pass (skipping meshes outside the view), runs
-the IK's QP through ``_QPStep`` and reuses the chosen candidate's reachability solve as the env's reset IK. The
+the IK's QP through ``QPStep`` and reuses the chosen candidate's reachability solve as the env's reset IK. The
 old path (``one_pass_render``, ``reuse_check_ik``, ``ArmIK.fast_qp`` off) must give the same object pose, grasp
 proposal, post-reset state and IK warm start bit for bit, and the same steps after; ``true_pose`` resets (no
 rendering, so the same on any machine) also match values recorded from the code before these changes (7b75afd).

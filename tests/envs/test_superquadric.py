@@ -16,15 +16,11 @@ from envs import constants as C
 from envs.errors import GpaynError
 from envs.grasping import NoGraspFound, available_generators, make_generator
 from envs.grasping.base import GraspScene, is_reachable
-from envs.grasping.superquadric import (
-    FitSettings,
-    Superquadric,
-    SuperquadricGenerator,
-    _FitProblem,
-    fit_superquadric,
-    grasp_candidates,
-    scene_cloud,
-)
+from envs.grasping.superquadric import SuperquadricGenerator, scene_cloud
+from envs.grasping.superquadric_fit import fit_superquadric
+from envs.grasping.superquadric_grasps import grasp_candidates
+from envs.grasping.superquadric_residuals import FitProblem, FitSettings
+from envs.grasping.superquadric_shape import Superquadric
 from envs.objects import PROXIES, Part
 from envs.perception.pointcloud import EmptyPointCloud, object_point_cloud
 from envs.rotations import quat_to_matrix
@@ -306,7 +302,7 @@ def test_fit_jacobian_matches_finite_differences(resting: bool, table_offset: fl
     table_z = None if table_offset is None else float(pts[:, 2].min()) + table_offset
     for trial in range(3):
         rot0 = Rotation.random(random_state=trial).as_matrix()
-        problem = _FitProblem(np.vstack([pts.T, np.ones(len(pts))]), rot0, table_z, resting,
+        problem = FitProblem(np.vstack([pts.T, np.ones(len(pts))]), rot0, table_z, resting,
                               float(pts[:, 2].max()), FitSettings(outside_weight=1.0))
         n_rot = 1 if resting else 3
         x = np.concatenate([truth.center + rng.normal(0.0, 0.01, 3), rng.uniform(-1.0, 1.0, n_rot),
