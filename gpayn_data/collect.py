@@ -55,10 +55,12 @@ def parse_args(argv: list[str] | None) -> CollectConfig:
 
 def prepare(cfg: CollectConfig) -> tuple[bool, list[dict], dict | None]:
     """Decide create vs resume; returns (create, existing episode rows, existing collection record)."""
+    from gpayn_data.parallel import restore_before_merge
     from gpayn_data.spool import existing_collection, open_for_append
 
     root = cfg.root
     assert root is not None
+    restore_before_merge(root)
     collection = existing_collection(root, resume=cfg.resume, run="run", choose="--root/--repo")
     if collection is None:
         return True, [], None
@@ -110,6 +112,7 @@ def run(cfg: CollectConfig) -> int:
               "to continue", file=sys.stderr)
         return 130
     finally:
+        progress.close()  # before any error line: it gets a line of its own
         if (cfg.root / "meta/info.json").exists():
             from gpayn_data.metadata import episodes, read_collection
 

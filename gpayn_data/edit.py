@@ -12,10 +12,12 @@ from __future__ import annotations
 
 import argparse
 import re
+import shutil
 import sys
 from pathlib import Path
 
 from envs.errors import GpaynError, cli_main
+from gpayn_data import faults
 from gpayn_data.metadata import EPISODE_PREFIX, default_root, episodes, read_collection, write_collection
 
 
@@ -104,12 +106,26 @@ def main(argv: list[str] | None = None) -> int:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     src = LeRobotDataset(a.repo_id, root=root, video_backend="pyav")
-    if a.delete:
-        dataset_tools.delete_episodes(src, dropped, output_dir=a.out, repo_id=a.out_repo or f"{a.repo_id}_edited")
-    else:
-        dataset_tools.split_dataset(src, splits, output_dir=a.out)
+    # Written beside --out and renamed into place when complete: a full disk or a kill never leaves half a dataset
+    # at --out (the same command then starts over; a temporary folder a kill left is ours to remove).
+    tmp = a.out.parent / f".{a.out.name}.editing"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    try:
+        with faults.write_site("edit", tmp):
+            if a.delete:
+                dataset_tools.delete_episodes(src, dropped, output_dir=tmp,
+                                              repo_id=a.out_repo or f"{a.repo_id}_edited")
+            else:
+                dataset_tools.split_dataset(src, splits, output_dir=tmp)
+        for name, kept in splits.items():
+            with faults.write_site("edit", tmp / name):
+                restore_episode_columns(root, tmp / name, sorted(kept), table)
+        tmp.replace(a.out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)  # frees what this run took; nothing else was changed
+        raise
     for name, kept in splits.items():
-        restore_episode_columns(root, a.out / name, sorted(kept), table)
         print(f"wrote {a.out / name}: {len(kept)} of {total} episodes")
     return 0
 

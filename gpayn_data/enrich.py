@@ -335,7 +335,7 @@ def run(cfg: EnrichConfig) -> int:
     return 0
 
 
-@cli_main(failures=(ReplayDivergence, WorkerError))
+@cli_main(failures=(ReplayDivergence, WorkerError), resume="rerun it with --resume to continue")
 def main(argv: list[str] | None = None) -> int:
     import datasets
 

@@ -9,7 +9,7 @@ carry ``Files``/``Bytes``/``Source`` trailers. Git runs with an isolated config 
 every filter, so neither a folder's ``.gitattributes``/``.gitignore`` nor the user's config change the bytes. A pull
 checks a revision out beside ``dest``, moves it in and writes ``.gpayn_hub_revision`` there (``gpayn_data.inspect``
 shows it). ``--remote`` goes through ``huggingface_hub`` to ``$GPAYN_HUB_ENDPOINT`` / ``$HF_ENDPOINT`` instead (untested
-offline). Exit codes: 0 ok, 2 bad input or refused (one line), 1 internal.
+offline). Exit codes: 0 ok, 2 bad input or refused (one line), 1 internal or a full disk (one line).
 """
 
 from __future__ import annotations
@@ -31,7 +31,8 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Literal, NoReturn
 
-from envs.errors import GpaynError
+from envs.errors import GpaynError, disk_full_line
+from gpayn_data import faults
 
 logger = logging.getLogger("gpayn_data.hub")  # stable name even when run as __main__
 
@@ -280,12 +281,15 @@ def push(local_dir: str | os.PathLike[str], repo_id: str, *, repo_type: RepoType
                            f"existing: {', '.join(names)}; push under a new name or omit the revision to get "
                            f"{_next_name(names)}")
         stage, index = Path(tmp) / "tree", Path(tmp) / "index"
-        _stage(files, stage)
-        _git(git_dir, "add", "--all", "--force", ".", work_tree=stage, index=index)  # --force: no .gitignore rules
-        trailers = f"Files: {len(files)}\nBytes: {sum(p.stat().st_size for _, p in files)}\nSource: {src.resolve()}"
-        _git(git_dir, "commit", "--quiet", "--no-verify", "--allow-empty", "-m", message or _default_message(name),
-             "-m", trailers, work_tree=stage, index=index)  # killed before the tag: an unlisted commit
-        _git(git_dir, "tag", name, "main")  # refuses an existing tag: the immutability backstop
+        # a full disk (or a kill) before the tag leaves at most unlisted objects: every revision stays as it was
+        with faults.write_site("push", git_dir):
+            _stage(files, stage)
+            _git(git_dir, "add", "--all", "--force", ".", work_tree=stage, index=index)  # --force: no .gitignore
+            trailers = (f"Files: {len(files)}\nBytes: {sum(p.stat().st_size for _, p in files)}\n"
+                        f"Source: {src.resolve()}")
+            _git(git_dir, "commit", "--quiet", "--no-verify", "--allow-empty", "-m",
+                 message or _default_message(name), "-m", trailers, work_tree=stage, index=index)  # killed before
+            _git(git_dir, "tag", name, "main")  # the tag: an unlisted commit; refuses an existing tag: immutability
     logger.info("pushed %s %s@%s: %d files", repo_type, repo_id, name, len(files))
     return name
 
@@ -491,6 +495,10 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except Exception as exc:  # noqa: BLE001 - every failure becomes one line; -vv logs the traceback
         logger.debug("failed", exc_info=True)
+        full = disk_full_line(exc, "rerun the same command to resume")
+        if full is not None:  # exit 1, as every CLI (``envs.errors.cli_main``)
+            sys.stderr.write(full + "\n")
+            return 1
         bad_input = isinstance(exc, GpaynError) and not isinstance(exc, HubStorageError)
         sys.stderr.write(f"error: {exc}\n" if bad_input else f"internal error: {type(exc).__name__}: {exc}\n")
         return 2 if bad_input else 1

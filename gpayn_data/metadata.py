@@ -81,18 +81,32 @@ def _read_json(path: Path) -> dict:
         raise DatasetError(f"{path} does not parse as JSON ({exc}): the dataset is damaged") from None
 
 
-def write_collection(root: Path, collection: dict) -> None:
-    root = Path(root)
-    path = root / COLLECTION_FILE
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(collection, indent=2))
+def write_json(path: Path, data: object, indent: int = 2) -> None:
+    """Replace ``path`` by ``data`` as JSON atomically: a temporary file renamed over it, so a full disk or a kill
+    leaves the old file or the new one, never half of one (a failed write removes the temporary file)."""
+    from gpayn_data import faults
+
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        with faults.write_site("collection", path, path.parent.parent.name):
+            tmp.write_text(json.dumps(data, indent=indent))
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     tmp.replace(path)
+
+
+def write_collection(root: Path, collection: dict) -> None:
+    """``meta/gpayn_collection.json`` and its mirror in ``info.json``, each replaced atomically."""
+    root = Path(root)
+    write_json(root / COLLECTION_FILE, collection)
     info_path = root / "meta/info.json"
     if info_path.is_file():
         info = json.loads(info_path.read_text())
         info["gpayn"] = {"format_version": FORMAT_VERSION, "config": collection["config"],
                          "runs": len(collection["runs"]), "code_version": collection["runs"][-1]["code_version"]}
-        info_path.write_text(json.dumps(info, indent=4))
+        write_json(info_path, info, indent=4)
 
 
 def new_collection(config: dict) -> dict:

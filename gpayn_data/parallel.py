@@ -8,6 +8,7 @@ resumed shard by shard and merged only when every shard is complete.
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import json
 import logging
@@ -17,7 +18,7 @@ import queue
 import shutil
 from pathlib import Path
 
-from envs.errors import GpaynError
+from envs.errors import GpaynError, disk_full
 
 log = logging.getLogger(__name__)
 
@@ -29,11 +30,14 @@ class WorkerError(GpaynError):
 
 
 def _worker(index: int, cfg_dict: dict, shard_root: str, start: int, end: int, feats: dict, q: mp.Queue) -> None:
-    """Record one shard; an error goes to the collecting process as one line (``("error", index, text)``), exit 1."""
+    """Record one shard; an error goes to the collecting process as one line (``("error", index, text, file)``,
+    ``file`` naming what a full disk stopped, else None), exit 1."""
     try:
         _record_shard(cfg_dict, Path(shard_root), start, end, feats, q)
     except Exception as exc:  # noqa: BLE001 - any failure of the worker is reported by the collecting process
-        q.put(("error", index, " ".join(f"{type(exc).__name__}: {exc}".split())))
+        full = disk_full(exc)  # a full disk is reported as one, naming the file (``envs.errors.cli_main``)
+        q.put(("error", index, " ".join(f"{type(exc).__name__}: {exc}".split()),
+               os.fsdecode(full.filename or shard_root) if full else None))
         raise SystemExit(1) from None
 
 
@@ -75,11 +79,16 @@ def _plan(done: int, target: int, workers: int) -> list[tuple[int, int]]:
 
 def collect_in_shards(cfg, feats: dict, create: bool, rows: list[dict], collection, progress,  # noqa: ANN001
                       shards: Path) -> list[dict]:
-    from gpayn_data.metadata import episodes, start_run, write_collection
+    from gpayn_data.metadata import episodes, start_run, write_collection, write_json
 
     plan_path = shards / PLAN_FILE
     if plan_path.is_file():
         plan = json.loads(plan_path.read_text())
+        merged = plan["base_episodes"] + sum(e - s for s, e in plan["blocks"])
+        if len(rows) == merged > plan["base_episodes"] and plan["config"] == cfg.dataset_config():
+            log.warning("%s: the shards were merged before the run stopped; removing %s", cfg.root, shards)
+            shutil.rmtree(shards)  # killed between the merge's rename and its clean-up: nothing left to do
+            return rows
         if plan["base_episodes"] != len(rows) or plan["config"] != cfg.dataset_config():
             raise GpaynError(f"unfinished parallel run in {shards} does not match this dataset/config; "
                              "remove that folder to start over")
@@ -87,8 +96,7 @@ def collect_in_shards(cfg, feats: dict, create: bool, rows: list[dict], collecti
     else:
         blocks = _plan(len(rows), cfg.episodes, cfg.workers)
         shards.mkdir(parents=True, exist_ok=True)
-        plan_path.write_text(json.dumps({"base_episodes": len(rows), "blocks": blocks,
-                                         "config": cfg.dataset_config()}))
+        write_json(plan_path, {"base_episodes": len(rows), "blocks": blocks, "config": cfg.dataset_config()})
     shard_roots = [shards / f"shard-{i:03d}" for i in range(len(blocks))]
     cfg_dict = {k: getattr(cfg, k) for k in ("repo_id", "root", "objects", "generator", "episodes", "seed",
                                              "workers", "images", "clip", "resume", "repair", "checkpoint_every",
@@ -100,6 +108,7 @@ def collect_in_shards(cfg, feats: dict, create: bool, rows: list[dict], collecti
     for p in procs:
         p.start()
     errors: dict[int, str] = {}
+    full: dict[int, str] = {}  # worker -> the file it could not write: the disk is full
     try:
         while any(p.is_alive() for p in procs) or not q.empty():
             with contextlib.suppress(queue.Empty):
@@ -108,12 +117,16 @@ def collect_in_shards(cfg, feats: dict, create: bool, rows: list[dict], collecti
                     progress.update(payload[0])
                 else:
                     errors[payload[0]] = payload[1]
+                    if payload[2]:
+                        full[payload[0]] = payload[2]
     except KeyboardInterrupt:
         for p in procs:
             p.join(timeout=60)
         raise
     for p in procs:
         p.join()
+    for name in full.values():
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), name)
     _check_workers(procs, errors, shard_roots, [e - s for s, e in blocks], shards)
     return _merge(cfg, create, rows, collection, shard_roots, shards, start_run, write_collection, episodes)
 
@@ -140,6 +153,18 @@ def _check_workers(procs: list, errors: dict[int, str], shard_roots: list[Path],
             continue
         raise WorkerError(f"collection worker {i} ({root.name}) {how}; its finished episodes are kept in {shards}: "
                           "run the same command with --resume to finish")
+
+
+def restore_before_merge(root: Path) -> None:
+    """Undo half a merge a kill left (``root`` moved aside, the merged copy not yet in its place): ``root`` is put
+    back and the shards are merged again. Called before anything reads ``root``."""
+    old = root.parent / f".{root.name}.old"
+    if old.is_dir():
+        if root.exists():
+            shutil.rmtree(old)  # the merged dataset is in place: the old one is no longer needed
+        else:
+            log.warning("restoring %s from %s (a merge was cut short)", root, old)
+            old.replace(root)
 
 
 def _merge(cfg, create, rows, collection, shard_roots, shards, start_run, write_collection,  # noqa: ANN001, ANN202

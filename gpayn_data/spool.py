@@ -21,8 +21,8 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from envs.errors import GpaynError
-from gpayn_data.metadata import read_collection
+from envs.errors import GpaynError, writing
+from gpayn_data.metadata import read_collection, write_json
 
 if TYPE_CHECKING:
     from gpayn_data.recorder import EpisodeRecord
@@ -38,6 +38,9 @@ def existing_collection(root: Path, *, resume: bool, run: str, choose: str) -> d
     names the options that pick another one). Whether an existing dataset may be continued is the caller's call.
     """
     root = Path(root)
+    if root.exists() and any(root.iterdir()) and _created_but_empty(root):
+        log.warning("removing %s: a run was stopped right after creating it (no collection record, no episode)", root)
+        shutil.rmtree(root)
     if root.exists() and any(root.iterdir()):
         collection = read_collection(root)
         if collection is None:
@@ -52,6 +55,13 @@ def existing_collection(root: Path, *, resume: bool, run: str, choose: str) -> d
     return None
 
 
+def _created_but_empty(root: Path) -> bool:
+    """What a kill (or a full disk) between LeRobot creating a dataset and the first write of its collection record
+    leaves: ``meta/info.json`` (whole or cut) and nothing else, no episode anywhere; nothing of value."""
+    held = {str(p.relative_to(root)) for p in root.rglob("*") if p.is_file()}
+    return bool(held) and held <= {"meta/info.json", "meta/.info.json.tmp"}
+
+
 class EpisodeSpool:
     """Finished episodes kept on disk until a finalization makes them durable in the dataset."""
 
@@ -59,12 +69,21 @@ class EpisodeSpool:
         self.dir = Path(root).parent / f".{Path(root).name}.spool"
 
     def put(self, index: int, record: EpisodeRecord) -> None:
+        """Write episode ``index`` (a temporary file renamed into place: never half a file under its name; a failed
+        write, e.g. a full disk, removes its temporary file)."""
+        from gpayn_data import faults
+
         self.dir.mkdir(parents=True, exist_ok=True)
         tmp = self.dir / f".{index:07d}.tmp"
-        with tmp.open("wb") as f:
-            pickle.dump(record, f, protocol=pickle.HIGHEST_PROTOCOL)
-            f.flush()
-            os.fsync(f.fileno())
+        try:
+            with tmp.open("wb") as f, faults.write_site("spool", tmp):
+                pickle.dump(record, f, protocol=pickle.HIGHEST_PROTOCOL)
+                f.flush()
+                os.fsync(f.fileno())
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            self.release(0)  # the folder goes if that left it empty
+            raise
         tmp.replace(self.dir / f"{index:07d}.pkl")
 
     def _files(self) -> list[tuple[int, Path]]:
@@ -164,7 +183,12 @@ def _repair_text(report, back: int, lost: int) -> str:  # noqa: ANN001 - an Inte
 
 def _write_parquet(path: Path, table: pa.Table) -> None:
     tmp = path.with_name(f".{path.name}.tmp")
-    pq.write_table(table, tmp)
+    try:
+        with writing(tmp):
+            pq.write_table(table, tmp)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     tmp.replace(path)
 
 
@@ -198,7 +222,9 @@ def repair_dataset(root: Path, report=None) -> int:  # noqa: ANN001 - an Integri
     from lerobot.datasets.utils import write_stats
 
     from gpayn_data.integrity import parquet_footer, verify
+    from gpayn_data.lerobot_atomic import make_lerobot_metadata_atomic
 
+    make_lerobot_metadata_atomic()  # ``write_stats`` below: never half a stats.json
     root = Path(root)
     report = report if report is not None else verify(root)
     if report.ok:
@@ -234,7 +260,7 @@ def repair_dataset(root: Path, report=None) -> int:  # noqa: ANN001 - an Integri
     info["total_episodes"] = n
     info["total_frames"] = int(eps["length"].sum()) if n else 0
     info["splits"] = {"train": f"0:{n}"}
-    info_path.write_text(json.dumps(info, indent=4))
+    write_json(info_path, info, indent=4)
     if n:
         per_episode = []
         for _, row in eps.iterrows():

@@ -18,7 +18,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from envs import constants as C
+from envs.errors import writing
 from gpayn_data import faults
+from gpayn_data.lerobot_atomic import make_lerobot_metadata_atomic
 from gpayn_data.metadata import DatasetError, with_episode_columns
 from gpayn_data.migrate import upgrade_frame
 from gpayn_data.spool import EpisodeSpool
@@ -93,6 +95,22 @@ def _fast_embed_images():
         lrd.embed_images = original
 
 
+def _abandon(ds) -> None:  # noqa: ANN001 - a LeRobotDataset
+    """After a failed write (a full disk): drop LeRobot's open parquet writers and buffered episode metadata without
+    finalizing, which leaves what a hard kill leaves (unfinalized files; the spool holds every episode since the last
+    finalization) and keeps their ``__del__`` from writing, or failing to write, at exit."""
+    for owner in (ds, ds.meta):
+        w = getattr(owner, "writer", None)
+        if w is not None:
+            w.is_open = False  # pyarrow's ParquetWriter closes (writes its footer) in ``__del__`` unless this is off
+            with contextlib.suppress(Exception):
+                if getattr(w, "file_handle", None) is not None:
+                    w.file_handle.close()
+            owner.writer = None
+    with contextlib.suppress(AttributeError):
+        ds.meta.metadata_buffer.clear()
+
+
 def open_dataset(repo_id: str, root: Path):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
@@ -108,6 +126,7 @@ class EpisodeWriter:
                  rows: list[dict] | None = None) -> None:
         from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+        make_lerobot_metadata_atomic()
         self.repo_id, self.root, self.checkpoint_every = repo_id, Path(root), max(1, checkpoint_every)
         self.rows = list(rows or [])
         self._pending = 0
@@ -161,8 +180,13 @@ class EpisodeWriter:
             self.ds = open_dataset(self.repo_id, self.root)
         for frame in record.frames:  # (a spool left by gpayn format 1 holds its frames in that layout)
             self.ds.add_frame(upgrade_frame(frame))
-        with _fast_embed_images(), with_episode_columns(self.ds, record.row):
-            self.ds.save_episode()
+        try:
+            with (faults.write_site("episode", self.root / "data", self.root.name), _fast_embed_images(),
+                  with_episode_columns(self.ds, record.row)):
+                self.ds.save_episode()
+        except Exception:
+            self._drop()  # what LeRobot has written of this segment may be torn: never finalized
+            raise
         self.rows.append({"episode_index": len(self.rows), **record.row})  # at once: ``close`` after an error
         self._pending += 1  # finalizes what LeRobot holds, and the table must match it
         faults.hit("saved", self.root.name)
@@ -176,14 +200,28 @@ class EpisodeWriter:
                 close_meta = self.ds.meta._close_writer  # noqa: SLF001
 
                 def close_with_fault() -> None:
-                    faults.hit("finalize", self.root.name)
+                    faults.hit("finalize", self.root.name, self.root / "meta/episodes")
                     close_meta()
 
                 self.ds.meta._close_writer = close_with_fault  # noqa: SLF001
-            self.ds.finalize()
+            try:
+                with writing(self.root):
+                    self.ds.finalize()
+            except Exception:
+                self._drop()
+                raise
             self.ds = None
+        elif self._pending:  # dropped after a failed write: the spool keeps these episodes for the resume
+            return
         self.spool.release(len(self.rows))
         self._pending = 0
+
+    def _drop(self) -> None:
+        """Give up the unfinalized segment after a failed write (``_abandon``); ``close`` then finalizes nothing and
+        the spool keeps the segment's episodes, as after a hard kill."""
+        if self.ds is not None:
+            _abandon(self.ds)
+            self.ds = None
 
     def close(self) -> None:
         if self.ds is not None and self.ds.episode_buffer is not None and self.ds.episode_buffer.get("size", 0):

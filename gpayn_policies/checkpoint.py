@@ -22,7 +22,7 @@ from pathlib import Path
 import torch
 from safetensors.torch import load_file, save_file
 
-from envs.errors import GpaynError
+from envs.errors import GpaynError, writing
 from gpayn_policies.agent import SACAgent
 from gpayn_policies.methods import make_config
 
@@ -75,18 +75,27 @@ def check_clip(config: dict, path: Path | str) -> None:
 def save_pretrained(agent: SACAgent, path: str | Path, *, obs_mode: str, obs_names: list[str],
                     train_config: dict | None = None, training_state: bool = False,
                     extra_state: dict | None = None) -> Path:
-    """Write a checkpoint folder (atomically: a temporary folder renamed into place)."""
+    """Write a checkpoint folder (atomically: a temporary folder renamed into place; a failed write, e.g. a full
+    disk, removes the temporary folder and leaves every earlier checkpoint as it was)."""
+    from gpayn_data import faults
+
     path = Path(path)
     tmp = path.parent / f".{path.name}.tmp"
     if tmp.exists():
         shutil.rmtree(tmp)
     tmp.mkdir(parents=True)
-    save_file(_model_tensors(agent), tmp / "model.safetensors", metadata={"format": FORMAT})
-    (tmp / "config.json").write_text(json.dumps(policy_config(agent, obs_mode, obs_names), indent=2))
-    if train_config is not None:
-        (tmp / "train_config.json").write_text(json.dumps(train_config, indent=2, default=str))
-    if training_state:
-        _save_training_state(agent, tmp / "training_state", extra_state or {})
+    try:
+        with writing(tmp / "model.safetensors"):  # safetensors' own error names no file
+            save_file(_model_tensors(agent), tmp / "model.safetensors", metadata={"format": FORMAT})
+        with faults.write_site("checkpoint", tmp):  # (the test point: weights written, configs not)
+            (tmp / "config.json").write_text(json.dumps(policy_config(agent, obs_mode, obs_names), indent=2))
+            if train_config is not None:
+                (tmp / "train_config.json").write_text(json.dumps(train_config, indent=2, default=str))
+            if training_state:
+                _save_training_state(agent, tmp / "training_state", extra_state or {})
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
     if path.exists():
         shutil.rmtree(path)
     tmp.replace(path)
@@ -170,6 +179,23 @@ def resolve(spec: str | Path, hub_dir: str | Path | None = None) -> Path:
     return path
 
 
+def load_weights(agent: SACAgent, path: str | Path) -> None:
+    """Load the weights of checkpoint folder ``path`` into ``agent`` strictly: a missing, unexpected or mis-shaped
+    tensor is an error naming it (a resumed run loads into its own agent this way)."""
+    path = Path(path)
+    tensors = load_file(path / "model.safetensors", device=str(agent.device))
+    expected = _model_tensors(agent)
+    missing, unexpected = sorted(set(expected) - set(tensors)), sorted(set(tensors) - set(expected))
+    bad_shape = sorted(k for k in set(expected) & set(tensors) if expected[k].shape != tensors[k].shape)
+    if missing or unexpected or bad_shape:
+        raise CheckpointError(f"checkpoint {path} does not match the architecture: missing {missing[:5]}, "
+                              f"unexpected {unexpected[:5]}, wrong shape {bad_shape[:5]}")
+    for prefix, module in stored_modules(agent):
+        module.load_state_dict({k[len(prefix):]: v for k, v in tensors.items() if k.startswith(prefix)}, strict=True)
+    with torch.no_grad():
+        agent.log_alpha.copy_(tensors["log_alpha"].reshape(()))
+
+
 def from_pretrained(path: str | Path, *, device: str | torch.device = "cpu", expect: dict | None = None,
                     hub_dir: str | Path | None = None) -> tuple[SACAgent, dict]:
     """Load a checkpoint (folder, run folder or ``hub:ns/name[@rev]``) strictly; returns (agent, config).
@@ -193,15 +219,5 @@ def from_pretrained(path: str | Path, *, device: str | torch.device = "cpu", exp
                               f"version {FORMAT_VERSION} (retrain, or load it with the gpayn version that wrote it)")
     sac = make_config(config["sac"]["method"], **{k: v for k, v in config["sac"].items() if k != "method"})
     agent = SACAgent(config["obs_dim"], config["action_dim"], sac, device=device)
-    tensors = load_file(weights, device=str(agent.device))
-    expected = _model_tensors(agent)
-    missing, unexpected = sorted(set(expected) - set(tensors)), sorted(set(tensors) - set(expected))
-    bad_shape = sorted(k for k in set(expected) & set(tensors) if expected[k].shape != tensors[k].shape)
-    if missing or unexpected or bad_shape:
-        raise CheckpointError(f"checkpoint {path} does not match the architecture: missing {missing[:5]}, "
-                              f"unexpected {unexpected[:5]}, wrong shape {bad_shape[:5]}")
-    for prefix, module in stored_modules(agent):
-        module.load_state_dict({k[len(prefix):]: v for k, v in tensors.items() if k.startswith(prefix)}, strict=True)
-    with torch.no_grad():
-        agent.log_alpha.copy_(tensors["log_alpha"].reshape(()))
+    load_weights(agent, path)
     return agent, config

@@ -4,7 +4,8 @@ line, must be the table's. The table is the one source of truth: a row added the
 
 In the table, ``DS`` is an intact 2-episode dataset, ``DAMAGED`` a copy whose data file is cut in half, ``MISSING`` a
 path that does not exist, ``OUT`` a fresh output path, ``CHECKPOINT`` a folder with a ``model.safetensors`` and
-``BAD_MESH`` an OBJ file with a line that is not numbers; ``...`` in an expected line stands for any text.
+``BAD_MESH`` an OBJ file with a line that is not numbers; ``...`` in an expected line stands for any text. A
+``GPAYN_*_AT=POINT:N`` word before ``python`` arms an injected fault (``gpayn_data/faults.py``): a full disk, a kill.
 """
 
 from __future__ import annotations
@@ -22,7 +23,9 @@ import pytest
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "reliability.md"
 PLACEHOLDERS = ("DAMAGED", "MISSING", "CHECKPOINT", "BAD_MESH", "OUT", "DS")
-ROW = re.compile(r"^\| `(python -m [^`]+)` \| ([^|]+) \| (\d+) \| (`+) ?(error: .*?) ?\4 \|$")
+ROW = re.compile(r"^\| `((?:[A-Z_]+=\S+ )*python -m [^`]+)` \| ([^|]+) \| (\d+) \| (`+) ?(error: .*?) ?\4 \|$")
+"""A row: command (``VAR=value`` words before ``python`` go to its environment: an injected fault), fault, exit code,
+the stderr line."""
 
 
 def table_rows() -> list[tuple[str, str, int, str]]:
@@ -64,9 +67,14 @@ def _substitute(text: str, paths: dict[str, Path], regex: bool = False) -> str:
 
 
 def _run(command: str, paths: dict[str, Path]) -> subprocess.CompletedProcess:
-    argv = [sys.executable if a == "python" else a for a in shlex.split(_substitute(command, paths))]
+    words = shlex.split(_substitute(command, paths))
+    start = words.index("python")
+    faults = dict(w.split("=", 1) for w in words[:start])
+    argv = [sys.executable, *words[start + 1:]]
+    env = {k: v for k, v in os.environ.items() if k not in ("GPAYN_KILL_AT", "GPAYN_FAIL_AT", "GPAYN_ENOSPC_AT")}
+    # TQDM_DISABLE: a progress bar is not a message (a run stopped by a fault has drawn one on stderr)
     return subprocess.run(argv, capture_output=True, text=True, timeout=300, cwd=paths["OUT"].parent,
-                          env={**os.environ, "HF_HUB_OFFLINE": "1"})
+                          env={**env, "HF_HUB_OFFLINE": "1", "TQDM_DISABLE": "1", **faults})
 
 
 @pytest.fixture(scope="module")
@@ -86,7 +94,7 @@ def outcomes(inputs: dict[str, Path], tmp_path_factory: pytest.TempPathFactory, 
 
 
 @pytest.mark.parametrize(("command", "fault", "code", "expected"), table_rows(),
-                         ids=[f"{c.split()[2]} {f}" for c, f, _, _ in table_rows()])
+                         ids=[f"{c.split('python -m ')[1].split()[0]} {f}" for c, f, _, _ in table_rows()])
 def test_each_cli_answers_bad_input_with_the_documented_line(command: str, fault: str, code: int, expected: str,
                                                              outcomes: dict) -> None:
     paths, future = outcomes[command]

@@ -80,3 +80,25 @@ def test_bad_edits_exit_2_with_one_line(args: list[str], needle: str, four: Path
     assert edit(["local/four", "--root", str(four), *args, "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err
     assert needle in err and len(err.strip().splitlines()) == 1 and not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("args", [["--delete", "1"], ["--split", "train=0.75,val=0.25"]])
+def test_a_full_disk_leaves_no_half_edit_and_the_same_command_redoes_it(args: list[str], four: Path,
+                                                                       tmp_path: Path) -> None:
+    """A full disk after LeRobot wrote the new dataset, before its per-episode columns are back (``edit:2``): one
+    line, exit 1, nothing at ``--out`` and no temporary folder left; the same command then writes what an
+    uninterrupted edit writes."""
+    from gpayn_data.metadata import read_collection
+
+    from ..faults import assert_disk_full, assert_same_dataset, run_cli
+
+    argv = ["local/four", "--root", str(four), *args]
+    assert edit([*argv, "--out", str(tmp_path / "straight")]) == 0
+    out = tmp_path / "out"
+    proc = run_cli("gpayn_data.edit", [*argv, "--out", str(out)], GPAYN_ENOSPC_AT="edit:2")
+    assert_disk_full(proc, tmp_path / ".out.editing", "rerun the same command to resume", only=False)  # LeRobot logs
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["straight"]
+    assert edit([*argv, "--out", str(out)]) == 0
+    for name in ([""] if args[0] == "--delete" else ["train", "val"]):
+        assert_same_dataset(out / name, tmp_path / "straight" / name)
+        assert read_collection(out / name) == read_collection(tmp_path / "straight" / name)

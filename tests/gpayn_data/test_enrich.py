@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -183,3 +184,63 @@ def test_stock_lerobot_train_act_runs_on_the_enriched_dataset(enriched, tmp_path
     model = tmp_path / "act/checkpoints/000002/pretrained_model"
     assert (model / "model.safetensors").is_file()
     assert F.IMAGE in json.loads((model / "config.json").read_text())["input_features"]
+
+
+
+CLIP_ONLY = ["local/state", "--clip", "--batch-size", "1", "--checkpoint-every", "1"]
+SECONDS: dict[str, float] = {}
+"""How long the uninterrupted ``clip_only`` enrich ran after its progress bar appeared."""
+SLOW_FULL = [pytest.mark.slow, pytest.mark.skipif(os.environ.get("GPAYN_REDUCED") == "1",
+                                                  reason="GPAYN_REDUCED=1 (CI) kills at one random moment")]
+
+
+def _clip_only(source: Path, out: Path) -> list[str]:
+    return [*CLIP_ONLY, "--root", str(source), "--out-repo", f"local/{out.name}", "--out-root", str(out)]
+
+
+@pytest.fixture(scope="module")
+def clip_only(source: Path, clip_weights: Path) -> Path:
+    """An uninterrupted ``enrich --clip`` of the source (a subprocess, as the faulted runs), timed."""
+    from ..faults import run_and_kill
+
+    out = source.parent / "clip_only"
+    code, _, SECONDS["enrich"] = run_and_kill([sys.executable, "-m", "gpayn_data.enrich", *_clip_only(source, out)],
+                                              None, marker="enrich:")
+    assert code == 0
+    return out
+
+
+def test_a_full_disk_keeps_the_finished_episodes_and_resume_finishes(source: Path, clip_only: Path,
+                                                                     tmp_path: Path) -> None:
+    """A full disk while LeRobot writes the second episode (``episode:2``): one line, exit 1, the first episode
+    finalized; ``--resume`` on a disk with room gives what an uninterrupted enrich gives (CLIP to float32 rounding:
+    another thread count)."""
+    from ..faults import assert_disk_full, assert_same_dataset, run_cli
+
+    out = tmp_path / "clip_only"
+    proc = run_cli("gpayn_data.enrich", _clip_only(source, out), GPAYN_ENOSPC_AT="episode:2")
+    assert_disk_full(proc, out / "data", "rerun it with --resume to continue", only=False)  # (CLIP may warn first)
+    assert len(episodes(root=out)) == 1
+    assert enrich([*_clip_only(source, out), "--resume"]) == 0
+    assert_same_dataset(out, clip_only, close=(F.CLIP,))
+    assert not any(p.name.startswith(".") for p in tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("seed", [0, pytest.param(1, marks=SLOW_FULL), pytest.param(2, marks=SLOW_FULL)])
+def test_a_kill_at_a_random_moment_resumes_to_an_uninterrupted_enrich(seed: int, source: Path, clip_only: Path,
+                                                                      tmp_path: Path) -> None:
+    """SIGKILL the enrich (its process group) at a seeded-random moment after its progress bar appeared, then
+    ``--resume``: what an uninterrupted enrich writes. Seed 0 runs by default; 1 and 2 are ``slow``, full size only."""
+    from ..faults import assert_same_dataset, kill_somewhere
+
+    out = tmp_path / "clip_only"
+
+    def reset() -> None:
+        for p in [out, *tmp_path.glob(".clip_only.*")]:
+            shutil.rmtree(p, ignore_errors=True)
+
+    kill_somewhere([sys.executable, "-m", "gpayn_data.enrich", *_clip_only(source, out)], seed, SECONDS["enrich"],
+                   "enrich:", reset)
+    assert enrich([*_clip_only(source, out), "--resume"]) == 0
+    assert_same_dataset(out, clip_only, close=(F.CLIP,))
+    assert not any(p.name.startswith(".") for p in tmp_path.iterdir())

@@ -343,3 +343,22 @@ def test_relative_hub_and_dest_paths(src: Path, tmp_path: Path, monkeypatch: pyt
     assert H.push(Path("src"), "ns/rel", repo_type="model", hub="hub") == "v1"
     out = H.pull("ns/rel", revision="v1", dest=Path("outputs/hub/ns/rel@v1"), repo_type="model", hub="hub")
     assert tree(out) == pushed_view(src) and record(out) == ("ns/rel", "model", "v1")
+
+
+def test_a_full_disk_during_a_push_keeps_every_revision_and_the_same_command_pushes(src: Path, hub_dir: Path,
+                                                                                   tmp_path: Path) -> None:
+    """A full disk as a push starts writing into the hub (``push:1``): one line, exit 1, the revisions there are
+    unchanged and none was added; the same command then pushes the next revision."""
+    from ..faults import assert_disk_full
+    from ..faults import run_cli as run_with_fault
+
+    assert H.push(src, "ns/full", hub=hub_dir) == "v1"
+    argv = ["push", str(src), "ns/full", "--hub", str(hub_dir)]
+    proc = run_with_fault("gpayn_data.hub", argv, cwd=REPO_ROOT, GPAYN_ENOSPC_AT="push:1")
+    assert_disk_full(proc, hub_dir / "datasets/ns/full/repo.git", "rerun the same command to resume")
+    assert [r.name for r in H.list_revisions("ns/full", hub=hub_dir)] == ["v1"]
+    assert not list((hub_dir / "datasets/ns/full").glob(".push-*"))  # the staged copy is gone
+    assert H.main(argv) == 0
+    assert [r.name for r in H.list_revisions("ns/full", hub=hub_dir)] == ["v1", "v2"]
+    for rev in ("v1", "v2"):
+        assert tree(H.pull("ns/full", revision=rev, dest=tmp_path / rev, hub=hub_dir)) == pushed_view(src)
