@@ -1,9 +1,13 @@
 """``SACAgent``: networks, target critic, optimizers and temperature shared by every method, and the steps they take.
 
-A method (``gpayn_policies.methods``) composes one update from the agent's pieces: ``alpha_step``,
-``critic_update`` (critic loss, Adam step, scoring of actions) and ``actor_update`` (actor Adam step, then the
-deferred critic step in the pre-update-critic order); ``update`` adds the Polyak step of the target critic and the
-finite-loss check. This class is the only place where an optimizer steps.
+A method (``gpayn_policies.methods``) owns its update: it computes its losses and composes one gradient step from
+the agent's pieces: ``alpha_step``, ``critic_forward`` (Q(s, a) with gradients) then ``critic_step_and_score``
+(the critic's Adam step on the method's loss, and the scoring of other actions) and ``actor_update`` (actor Adam
+step, then the deferred critic step in the pre-update-critic order); ``update`` adds the Polyak step of the target
+critic and the finite-loss check. This class is the only place where an optimizer steps.
+
+The agent does not choose its method: the run builds the method once from its config (``methods.for_config``) and
+hands it over; an agent made from a bare config (tests, a loaded checkpoint) gets the method of that config.
 
 A method may add a BC actor (IBRL: ``bc_actor``, trained by ``pretrain`` before online training, then frozen) and
 its own acting policy (``acting_policy``: what the loop and evaluation act with, ``Method.acting_module``).
@@ -19,7 +23,9 @@ from __future__ import annotations
 
 import copy
 import math
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import torch
 from torch import Tensor
@@ -27,8 +33,10 @@ from torch import Tensor
 from gpayn_policies.buffer import Batch
 from gpayn_policies.config import SACConfig
 from gpayn_policies.errors import NonFiniteLossError
-from gpayn_policies.methods import for_config
 from gpayn_policies.networks import MATMUL_DTYPES, SquashedGaussianActor, TwinCritic, resolve_precision
+
+if TYPE_CHECKING:
+    from gpayn_policies.methods import Method
 
 Policy = torch.nn.Module
 """An acting policy: any module with ``act(obs, deterministic, generator)`` (the actor, or e.g. IBRL's proposals)."""
@@ -76,8 +84,19 @@ def _polyak(average: torch.nn.Module, online: torch.nn.Module, tau: float) -> No
         a.lerp_(o, tau)
 
 
+@dataclass(frozen=True)
+class CriticForward:
+    """Q(s, a) of a batch's own actions with gradients (n_critics, B), and what scoring other actions at the same
+    states needs: the observations, and in the pre-update-critic order the critic's observation projection."""
+
+    obs: Tensor
+    q: Tensor
+    features: Tensor | None
+
+
 class SACAgent:
-    """Actor, twin critic (+ target), log(alpha) and their Adam optimizers; ``cfg`` is a method's config."""
+    """Actor, twin critic (+ target), log(alpha) and their Adam optimizers; ``cfg`` is a method's config and
+    ``method`` the method that updates them (default: ``cfg``'s own, ``methods.for_config``)."""
 
     def __init__(
         self,
@@ -86,9 +105,18 @@ class SACAgent:
         cfg: SACConfig,
         device: torch.device | str = "cpu",
         seed: int = 0,
+        method: Method | None = None,
     ) -> None:
+        if method is None:
+            from gpayn_policies.methods import for_config
+
+            method = for_config(cfg)
+        elif method.cfg is not cfg:
+            raise ValueError(f"the agent's config must be its method's: {type(cfg).__name__} is not "
+                             f"{method.name!r}'s config object")
         self.cfg = cfg
-        self.method = for_config(cfg)
+        self.method = method
+        """The method whose update ``update`` runs (the run's own, not a copy)."""
         self.obs_dim = obs_dim
         self.action_dim = action_dim
         self.device = torch.device(device)
@@ -184,40 +212,41 @@ class SACAgent:
         self._step(self.alpha_optimizer, loss)
         return loss.detach()
 
-    def critic_update(self, batch: Batch, target: Tensor, actions: Tensor,
-                      loss_fn: Callable[[Tensor, Tensor], Tensor]) -> tuple[Tensor, Tensor, Tensor]:
-        """Critic loss on (s, a); returns it, the pre-step Q(s, a) (detached) and Q(s, ``actions``).
+    def critic_forward(self, batch: Batch) -> CriticForward:
+        """Q(s, a) of ``batch`` with gradients, for the method's critic loss; then ``critic_step_and_score``.
+
+        In the pre-update-critic order (``actor_uses_updated_critic`` False) the observation projection of the
+        critic's first layer is kept, so that scoring the actor's actions shares it.
+        """
+        if self.cfg.actor_uses_updated_critic:
+            return CriticForward(batch.obs, self.critic(batch.obs, batch.action), None)
+        features = self.critic.obs_features(batch.obs)
+        return CriticForward(batch.obs, self.critic.q_from_features(features, batch.action), features)
+
+    def critic_step_and_score(self, forward: CriticForward, loss: Tensor, actions: Tensor) -> Tensor:
+        """Step the critic on the method's ``loss`` of ``forward`` and return Q(s, ``actions``).
 
         ``actions`` is (B, A) or (K, B, A); its Q-values carry gradients to ``actions`` only. With
         ``actor_uses_updated_critic`` (SB3 / d3rlpy order) the critic steps here and ``actions`` are scored by the
-        stepped critic. Otherwise both come from the pre-step critic, sharing the observation projection of its first
-        layer, and ``actor_update`` steps the critic after the actor's backward pass.
+        stepped critic. Otherwise they are scored by the pre-step critic, and ``actor_update`` steps the critic on
+        ``loss`` after the actor's backward pass.
         """
-        if self.cfg.actor_uses_updated_critic:
-            q = self.critic(batch.obs, batch.action)
-            loss = loss_fn(q, target)
+        if forward.features is None:
             self._step(self.critic_optimizer, loss)
-            return loss, q.detach(), self.critic(batch.obs, actions, detach_params=True)
-        features = self.critic.obs_features(batch.obs)
-        q = self.critic.q_from_features(features, batch.action)
-        q_actions = self.critic.q_from_features(features.detach(), actions, detach_params=True)
-        return loss_fn(q, target), q.detach(), q_actions
+            return self.critic(forward.obs, actions, detach_params=True)
+        return self.critic.q_from_features(forward.features.detach(), actions, detach_params=True)
 
-    def critic_step(self, batch: Batch, target: Tensor,
-                    loss_fn: Callable[[Tensor, Tensor], Tensor]) -> tuple[Tensor, Tensor]:
-        """A critic-only step (no actor step follows; RLPD's critic steps between actor steps); returns the loss and
-        the pre-step Q(s, a) (detached)."""
-        q = self.critic(batch.obs, batch.action)
-        loss = loss_fn(q, target)
+    def critic_step(self, loss: Tensor) -> None:
+        """A critic-only Adam step on the method's loss of ``critic(obs, action)`` (no actor step follows: RLPD's
+        critic steps between actor steps)."""
         self._step(self.critic_optimizer, loss)
-        return loss, q.detach()
 
     def bc_step(self, loss: Tensor) -> None:
         """One Adam step on the BC actor."""
         self._step(self.bc_optimizer, loss)
 
     def actor_update(self, actor_loss: Tensor, critic_loss: Tensor) -> None:
-        """One Adam step on the actor (then on the critic, when its step was deferred by ``critic_update``)."""
+        """One Adam step on the actor (then on the critic, when its step was deferred by ``critic_step_and_score``)."""
         self._step(self.actor_optimizer, actor_loss)
         if not self.cfg.actor_uses_updated_critic:
             self._step(self.critic_optimizer, critic_loss)

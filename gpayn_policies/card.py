@@ -30,7 +30,7 @@ def write_card(folder: Path, cfg: TrainConfig, history: list[dict], evaluation: 
     dataset_line = (f"`{dataset.get('repo_id')}` @ `{dataset.get('revision') or 'local copy'}` "
                     f"({dataset.get('transitions')} transitions, demo success {_fmt(dataset.get('successful_demo_rate'))})"
                     if dataset else "none (plain SAC)")
-    front = {"library": "gpayn", "method": cfg.method, "update_schedule": schedule, "object": cfg.object, "grasp_generator": cfg.generator,
+    front = {"library": "gpayn", "method": cfg.method.name, "update_schedule": schedule, "object": cfg.object, "grasp_generator": cfg.generator,
              "observations": cfg.obs, "reward": cfg.reward, "budget": cfg.budget, "env_steps": env_steps,
              "success_rate": ev.get("success_rate"), "eval_episodes": ev.get("episodes"),
              "dataset": dataset.get("repo_id"), "dataset_revision": dataset.get("revision"),
@@ -41,22 +41,22 @@ def write_card(folder: Path, cfg: TrainConfig, history: list[dict], evaluation: 
 {chr(10).join(f"{k}: {json.dumps(v)}" for k, v in front.items())}
 ---
 
-# {cfg.method} — {cfg.object} / {cfg.generator}
+# {cfg.method.name} — {cfg.object} / {cfg.generator}
 
 A G-PAYN-family grasping policy for the simulated iCub right hand (gpayn), trained with {budget}.
 
 | | |
 |---|---|
-| method | `{cfg.method}` |
+| method | `{cfg.method.name}` |
 | object / grasp generator | `{cfg.object}` / `{cfg.generator}` |
 | observations | `{cfg.obs}` ({OBS_TEXT.get(cfg.obs, cfg.obs)}) |
 | demo dataset | {dataset_line} |
 | environment steps | {env_steps} |
-| network | 2 x {cfg.sac.hidden_sizes[0]} ReLU (actor and each critic), batch {cfg.sac.batch_size} |
+| network | 2 x {cfg.method.hidden_sizes[0]} ReLU (actor and each critic), batch {cfg.method.batch_size} |
 | update schedule | {schedule} |
-| entropy temperature | initial {cfg.sac.initial_alpha:g}, target entropy {cfg.sac.target_entropy}, {"learned" if cfg.sac.learn_alpha else "fixed"} |
-| evaluated actor | {f"averaged (Polyak, tau {cfg.sac.actor_ema_tau:g} per update)" if cfg.sac.actor_ema_tau > 0 else "online (the paper's)"} |
-| matmul precision | {resolve_precision(cfg.sac.matmul_precision, cfg.device)} (configured `{cfg.sac.matmul_precision}`) |
+| entropy temperature | initial {cfg.method.initial_alpha:g}, target entropy {cfg.method.target_entropy}, {"learned" if cfg.method.learn_alpha else "fixed"} |
+| evaluated actor | {f"averaged (Polyak, tau {cfg.method.actor_ema_tau:g} per update)" if cfg.method.actor_ema_tau > 0 else "online (the paper's)"} |
+| matmul precision | {resolve_precision(cfg.method.matmul_precision, cfg.device)} (configured `{cfg.method.matmul_precision}`) |
 | reward | `{cfg.reward}` ({"-1 on every non-success end, IK failure included" if cfg.reward == "paper" else "reference code: IK failure ends without a penalty"}) |
 | seed / device | {cfg.seed} / {cfg.device} |
 | software | {one_line(software)} |

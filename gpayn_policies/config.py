@@ -159,6 +159,11 @@ class SACConfig:
             raise PolicyConfigError(f"target_entropy must be finite or None (= -action_dim), got {self.target_entropy}")
 
     # --- derived values ----------------------------------------------------------------------------------------------
+    @property
+    def name(self) -> str:
+        """The registered method this config belongs to (``method``; e.g. ``TrainConfig.method.name``)."""
+        return self.method
+
     def resolved_target_entropy(self, action_dim: int) -> float:
         """The alpha-tuning target [nats]: ``target_entropy`` or, when None, ``-action_dim``."""
         return float(-action_dim) if self.target_entropy is None else float(self.target_entropy)

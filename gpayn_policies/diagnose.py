@@ -61,12 +61,9 @@ def policy_episodes(checkpoint: Path, episodes: int, seed: int) -> list[dict]:
 
 def demo_action_profile(root: Path) -> tuple[np.ndarray, float]:
     """(mean |action| per dim, share of frames with an exactly zero arm action) of a dataset's demonstrations."""
-    import pyarrow.parquet as pq
+    from gpayn_data.transitions import read_actions
 
-    files = sorted(root.glob("data/*/*.parquet"))
-    if not files:
-        raise GpaynError(f"no dataset parquet files under {root}/data")
-    actions = np.stack(pq.read_table(files, columns=["action"]).column("action").to_numpy(zero_copy_only=False))
+    actions = read_actions(root)
     still = float((np.abs(actions[:, :ARM_DIMS]).max(1) == 0).mean())
     return np.abs(actions).mean(0), still
 

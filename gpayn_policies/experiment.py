@@ -30,6 +30,7 @@ from pathlib import Path
 import yaml
 
 from envs.errors import GpaynError, cli_main
+from gpayn_data.transitions import is_dataset
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs" / "experiments"
 TRAIN_OVERRIDES = ("steps", "eval_every", "eval_episodes", "max_episode_steps")
@@ -56,7 +57,7 @@ def ensure_dataset(obj: str, generator: str, episodes: int, workers: int, seed: 
            "--generator", generator, "--episodes", str(episodes), "--workers", str(workers), "--seed", str(seed)]
     if clip:
         cmd.append("--clip")
-    if (root / "meta/info.json").is_file():
+    if is_dataset(root):
         cmd.append("--resume")
     proc = subprocess.run(cmd, text=True)
     if proc.returncode != 0:
@@ -66,8 +67,9 @@ def ensure_dataset(obj: str, generator: str, episodes: int, workers: int, seed: 
 
 def train_config(budget: dict, method: str, obj: str, generator: str, seed: int, budget_name: str, run: Path,
                  data_root: Path, variant: dict | None = None) -> dict:
-    """The training config of one method in one budget: the budget's ``train`` section, its shared ``sac`` options,
-    the method's own overrides (``methods: {awac: {...}}``) and, last, a ``--variant``'s fields (a ``TrainConfig``
+    """The training config of one method in one budget (``TrainConfig.from_dict`` reads it): the budget's ``train``
+    section, whose ``sac`` options (the SAC core's, shared by every method) and the method's own overrides
+    (``methods: {awac: {...}}``) make the method's config, and, last, a ``--variant``'s fields (a ``TrainConfig``
     field, e.g. ``reward``, goes to the top level; any other to the method's config)."""
     from dataclasses import fields
 
@@ -76,20 +78,44 @@ def train_config(budget: dict, method: str, obj: str, generator: str, seed: int,
 
     train = dict(budget["train"])
     per_method = train.pop("methods", {}) or {}
-    top = {f.name for f in fields(TrainConfig)} - {"sac", "method"}
+    shared = train.pop("sac", {}) or {}
+    top = {f.name for f in fields(TrainConfig)} - {"method"}
     variant = variant or {}
-    cfg = {**train, "method": method, "object": obj, "generator": generator, "seed": seed, "budget": budget_name,
-           "output": str(run), "sac": {**train.get("sac", {}), **per_method.get(method, {}),
-                                      **{k: v for k, v in variant.items() if k not in top}},
+    cfg = {**train, "method": {"name": method, **shared, **per_method.get(method, {}),
+                               **{k: v for k, v in variant.items() if k not in top}},
+           "object": obj, "generator": generator, "seed": seed, "budget": budget_name, "output": str(run),
            **{k: v for k, v in variant.items() if k in top}}
     if get_method(method).demos != "none":
         cfg.update(dataset=f"local/{obj}__{generator}", dataset_root=str(data_root))
     return cfg
 
 
-def _read_history(run: Path) -> list[dict]:
-    path = run / "metrics.jsonl"
-    return [json.loads(x) for x in path.read_text().splitlines()] if path.is_file() else []
+TEXT_COLUMNS = frozenset({"eval_causes", "eval_states"})
+"""Metrics columns that stay text when read back from a CSV (``eval_states`` is digits, one per state)."""
+
+
+def _cell(key: str, value: str) -> object:
+    if key in TEXT_COLUMNS:
+        return value
+    if value == "":
+        return None
+    try:
+        return int(value)
+    except ValueError:
+        return float(value)
+
+
+def _read_history(folder: Path, method: str, seed: int) -> list[dict]:
+    """A run's evaluations: its folder's ``metrics.jsonl``, else the pair folder's ``metrics/<m>__seed<s>.csv``
+    (what a committed pair folder keeps), so a pair finished over several sittings reports from its commits alone."""
+    path = folder / "runs" / method / f"seed{seed}" / "metrics.jsonl"
+    if path.is_file():
+        return [json.loads(x) for x in path.read_text().splitlines()]
+    kept = folder / "metrics" / f"{method}__seed{seed}.csv"
+    if not kept.is_file():
+        return []
+    with kept.open(newline="") as f:
+        return [{k: _cell(k, v) for k, v in row.items()} for row in csv.DictReader(f)]
 
 
 def _split_fields(spec: str) -> list[str]:
@@ -162,7 +188,7 @@ def write_pair_report(folder: Path, obj: str, generator: str, labels: list[str],
     (folder / "metrics").mkdir(parents=True, exist_ok=True)
     (folder / "cards").mkdir(exist_ok=True)
     software = []  # each card's record of the versions its run was trained with
-    histories = {m: {s: _read_history(folder / "runs" / m / f"seed{s}") for s in seeds} for m in labels}
+    histories = {m: {s: _read_history(folder, m, s) for s in seeds} for m in labels}
     for m in labels:
         for s in seeds:
             h = histories[m][s]
@@ -171,10 +197,12 @@ def write_pair_report(folder: Path, obj: str, generator: str, labels: list[str],
                     w = csv.DictWriter(f, fieldnames=list(h[0]))
                     w.writeheader()
                     w.writerows({k: r.get(k) for k in h[0]} for r in h)
-            card = folder / "runs" / m / f"seed{s}" / "checkpoints" / "last" / "README.md"
+            card, kept = folder / "runs" / m / f"seed{s}" / "checkpoints" / "last" / "README.md", \
+                folder / "cards" / f"{m}__seed{s}.md"
             if card.is_file():
-                (folder / "cards" / f"{m}__seed{s}.md").write_text(card.read_text())
-                software.append(read_software(card))
+                kept.write_text(card.read_text())
+            if h and kept.is_file():  # the run's card, or the one a committed pair folder kept
+                software.append(read_software(kept))
     results = build_results(histories, dataset.get("demo_success", float("nan")),
                             dataset.get("demo_mean_length", float("nan")), budget, software, pipeline)
     note = (f"seeds {seeds}; wall-clock {wall_s / 60:.1f} min; {dataset.get('episodes', '?')} demos; failed runs: "
@@ -407,7 +435,7 @@ def main(argv: list[str] | None = None) -> int:
         from gpayn_policies.grid import GridOutcome, dataset_summary
 
         outcome = GridOutcome(datasets={k: dataset_summary(Path(v["root"])) for k, v in datasets.items()
-                                        if (Path(v["root"]) / "meta/info.json").is_file()})
+                                        if is_dataset(v["root"])})
     else:
         try:
             client = start_client(a.scheduler, slots, gpu)

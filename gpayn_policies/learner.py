@@ -188,7 +188,7 @@ def _serve(conn, threads: int) -> None:  # noqa: ANN001 - a Connection
 
     if method_cls.name not in methods.available():
         methods.register(method_cls)
-    agent = SACAgent(obs_dim, action_dim, cfg, device="cpu")
+    agent = SACAgent(obs_dim, action_dim, cfg, device="cpu", method=method_cls(cfg))
     _load_state_bytes(agent, state)
     while True:
         kind, payload = conn.recv()
@@ -306,7 +306,7 @@ class ProcessLearner:
 def methods_get(cfg: object) -> type:
     from gpayn_policies import methods
 
-    return methods.get(cfg.method)  # type: ignore[attr-defined]
+    return methods.method_class(cfg)  # type: ignore[arg-type]
 
 
 def make_learner(kind: str | None, cfg: object, device: torch.device | str, threads: int, lag: int = 1

@@ -1,8 +1,9 @@
 """``Run``: everything a training run owns between two env steps, and how it is saved and restored.
 
-The agent, the replay buffer (and OERLD's demo buffer), the sampling RNG, the step counter and the evaluation
-history. ``save`` writes ``checkpoints/<step>/`` (weights, configs, card, training state) and points
-``checkpoints/last`` at it; ``restore`` loads ``last`` so that ``--resume`` continues where the run stopped.
+The method (built once from ``cfg.method``), the agent it updates, the replay buffer (and the separate demo buffer of
+OERLD, RLPD and IBRL), the sampling RNG, the step counter and the evaluation history. ``save`` writes
+``checkpoints/<step>/`` (weights, configs, card, training state) and points ``checkpoints/last`` at it; ``restore``
+loads ``last`` into the run's own agent so that ``--resume`` continues where the run stopped.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import torch
 from gpayn_policies import card, methods, plots
 from gpayn_policies.agent import SACAgent
 from gpayn_policies.buffer import Batch, ReplayBuffer
-from gpayn_policies.checkpoint import from_pretrained, load_training_state, save_pretrained, stored_modules
+from gpayn_policies.checkpoint import load_training_state, load_weights, save_pretrained
 from gpayn_policies.provenance import software_versions
 from gpayn_policies.train_config import TrainConfig
 
@@ -35,8 +36,9 @@ class Run:
         self.device = torch.device(cfg.device)
         self.obs_dim, self.action_dim, self.obs_names = obs_dim, action_dim, obs_names
         torch.manual_seed(cfg.seed)
-        self.agent = SACAgent(obs_dim, action_dim, cfg.sac, device=self.device, seed=cfg.seed)
-        self.method: methods.Method = self.agent.method
+        self.method: methods.Method = methods.for_config(cfg.method)
+        """The run's method: where the demos go, the schedule, and the update the agent runs."""
+        self.agent = SACAgent(obs_dim, action_dim, cfg.method, device=self.device, seed=cfg.seed, method=self.method)
         self.buffer = self._new_buffer()
         self.demo_buffer: ReplayBuffer | None = None
         self.sample_rng = torch.Generator(self.device).manual_seed(cfg.seed)
@@ -49,21 +51,21 @@ class Run:
 
     def _new_buffer(self, capacity: int | None = None, keep_demos: bool | None = None) -> ReplayBuffer:
         """The agent buffer (by default), or with ``capacity`` the separate demo buffer; both serve ``n_step``."""
-        sac = self.cfg.sac
-        capacity = sac.buffer_size if capacity is None else capacity
+        method = self.cfg.method
+        capacity = method.buffer_size if capacity is None else capacity
         return ReplayBuffer(capacity, self.obs_dim, self.action_dim, device=self.device,
                             keep_demos=self.method.keep_demos if keep_demos is None else keep_demos,
-                            n_step=sac.n_step, gamma=sac.gamma)
+                            n_step=method.n_step, gamma=method.gamma)
+
+    def _new_demo_buffer(self, capacity: int) -> ReplayBuffer:
+        """A separate demo buffer of ``capacity`` rows (never overwritten: it holds exactly the demos)."""
+        return self._new_buffer(capacity, keep_demos=False)
 
     # --- demonstrations -------------------------------------------------------------------------------------------
     def place_demos(self, demos: Batch, info: dict) -> None:
-        """Put the dataset's transitions where the method wants them."""
+        """Put the dataset's transitions where the method puts them (``Method.place_demos``)."""
         self.dataset_info = info
-        if self.method.demos == "separate_buffer":
-            self.demo_buffer = self._new_buffer(len(demos), keep_demos=False)
-            self.demo_buffer.extend(demos)
-        elif self.method.demos == "agent_buffer":
-            self.buffer.extend(demos)
+        self.demo_buffer = self.method.place_demos(demos, self.buffer, self._new_demo_buffer)
 
     # --- gradient steps --------------------------------------------------------------------------------------------
     def sample(self, offline: bool = False) -> tuple[Batch, Batch | None]:
@@ -83,7 +85,7 @@ class Run:
     def pretrain(self) -> dict:
         """One of the method's pretraining steps (IBRL's BC) on ``batch_size`` demo rows."""
         source = self.demo_buffer if self.demo_buffer is not None else self.buffer
-        return self.agent.pretrain(source.sample(self.cfg.sac.batch_size, self.sample_rng))
+        return self.agent.pretrain(source.sample(self.cfg.method.batch_size, self.sample_rng))
 
     # --- metrics ----------------------------------------------------------------------------------------------------
     def record(self, row: dict, title: str) -> None:
@@ -132,11 +134,7 @@ class Run:
         self.needs_demos = False
         if not last.exists():
             return False
-        loaded, _ = from_pretrained(last.resolve(), device=self.device)
-        for (_, module), (_, saved) in zip(stored_modules(self.agent), stored_modules(loaded), strict=True):
-            module.load_state_dict(saved.state_dict())
-        with torch.no_grad():
-            self.agent.log_alpha.copy_(loaded.log_alpha)
+        load_weights(self.agent, last.resolve())
         state = load_training_state(self.agent, last.resolve())
         self.step = int(state["step"])
         self.history = list(state["history"])

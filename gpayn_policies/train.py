@@ -1,7 +1,8 @@
 """``python -m gpayn_policies.train``: train SAC, G-PAYN, OERLD, AWAC, RLPD or IBRL on the simulated iCub grasping task.
 
-Flags override a ``--config FILE`` (YAML/JSON with the same keys, plus a ``sac:`` section for the SAC core), which
-overrides the paper defaults. Checkpoints go to ``OUTPUT/checkpoints/<step>/`` with ``OUTPUT/checkpoints/last``.
+Flags override a ``--config FILE`` (YAML/JSON with the same keys; ``method`` is a name or a mapping of the method's
+config, e.g. ``method: {name: gpayn, n_step: 3}``; the former ``sac:`` section is still read), which overrides the
+paper defaults. Checkpoints go to ``OUTPUT/checkpoints/<step>/`` with ``OUTPUT/checkpoints/last``.
 Exit codes: 0 ok, 2 bad input or refused, 1 internal error (including NaN/inf losses; the last good checkpoint stays).
 """
 
@@ -64,12 +65,13 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_config(argv: list[str] | None):  # noqa: ANN201
-    from gpayn_policies.train_config import TrainConfig, load_config_file
+    from gpayn_policies.train_config import TrainConfig, load_config_file, migrate_legacy_method
 
     ap = _Parser(prog="python -m gpayn_policies.train", description=__doc__.splitlines()[0])
     from gpayn_policies.methods import available
 
-    ap.add_argument("--config", default=None, help="YAML/JSON file with the same keys (+ a sac: section)")
+    ap.add_argument("--config", default=None, help="YAML/JSON file with the same keys (method: NAME or "
+                    "method: {name: NAME, field: value, ...})")
     for flag, (_, typ, text) in {**FLAGS, **SAC_FLAGS}.items():
         ap.add_argument(flag, type=str if typ is not int and typ is not float else typ, default=None,
                         help=text.format(methods=", ".join(available())))
@@ -83,19 +85,23 @@ def build_config(argv: list[str] | None):  # noqa: ANN201
     a = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO if a.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
-    data = load_config_file(a.config) if a.config else {}
+    data = migrate_legacy_method(load_config_file(a.config)) if a.config else {}
+    method = data.get("method", TrainConfig.method)
+    method = {"name": method} if isinstance(method, str) else dict(method)
     for flag, (key, _, _) in FLAGS.items():
         value = getattr(a, flag.lstrip("-").replace("-", "_"))
         if value is not None:
-            data[key] = value
-    sac = dict(data.get("sac", {}))
+            if key == "method":
+                method["name"] = value
+            else:
+                data[key] = value
     for flag, (key, typ, _) in SAC_FLAGS.items():
         value = getattr(a, flag.lstrip("-").replace("-", "_"))
         if value is not None:
-            sac[key] = typ(value)
+            method[key] = typ(value)
             if key == "actor_lr":
-                sac["critic_lr"] = sac["alpha_lr"] = sac[key]
-    data["sac"] = sac
+                method["critic_lr"] = method["alpha_lr"] = method[key]
+    data["method"] = method
     data["resume"] = a.resume
     if a.no_rotation:
         data["rotation"] = False
@@ -114,10 +120,9 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(cfg.output)
     if (out / "checkpoints").exists() and not cfg.resume:
         raise GpaynError(f"{out} already holds a training run; pass --resume to continue it or choose --output")
-    from gpayn_policies import methods
     from gpayn_policies.trainer import dataset_root, train
 
-    if methods.get(cfg.method).demos != "none" and not cfg.resume and not cfg.dataset_revision:
+    if cfg.uses_demos and not cfg.resume and not cfg.dataset_revision:
         from gpayn_policies.dataset_buffer import check_dataset
 
         check_dataset(dataset_root(cfg), cfg.obs)  # a missing or damaged dataset: one line before any env starts

@@ -1,13 +1,20 @@
 """``TrainConfig``: everything a training run needs, loadable from a YAML/JSON file and overridable by CLI flags.
 
-Defaults are the paper's (``obs: vision`` is the paper's setting). The method's own config (SAC core + its fields,
-``gpayn_policies.methods``) lives in the nested ``sac`` section; ``method`` picks which registered config it is.
+Defaults are the paper's (``obs: vision`` is the paper's setting). ``method`` is one registered method config (the
+SAC core + the method's own fields, ``gpayn_policies.methods``); in a file it is a name or a mapping::
+
+    method: oerld                                   # the method's paper defaults
+    method: {name: oerld, demo_batch: 16, n_step: 3}
+
+Earlier versions spelled the fields as a separate ``sac:`` section next to ``method: NAME``; ``from_dict`` reads that
+spelling (old config files, ``train_config.json`` of existing runs and checkpoints) as the method's fields.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field, fields
+import logging
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Literal
 
@@ -15,13 +22,70 @@ from gpayn_policies import methods
 from gpayn_policies.config import SACConfig
 from gpayn_policies.errors import PolicyConfigError
 
+log = logging.getLogger(__name__)
+
 Budget = Literal["paper", "cpu", "custom"]
+LEGACY_METHOD_FIELDS = "sac"
+"""The former key of the method's fields (``method: NAME`` + ``sac: {...}``); ``from_dict`` migrates it."""
+
+
+def method_config(spec: SACConfig | str | dict) -> SACConfig:
+    """A registered method config from a config object, a name or a mapping ``{"name": NAME, **fields}``; an unknown
+    name or field is an error listing the valid ones."""
+    if isinstance(spec, SACConfig):
+        methods.method_class(spec)  # a registered method's config
+        return spec
+    if isinstance(spec, str):
+        return methods.make_config(spec)
+    if isinstance(spec, dict):
+        fields_ = dict(spec)
+        name = fields_.pop("name", None)
+        if not isinstance(name, str):
+            raise PolicyConfigError(f"method needs its name, e.g. method: {{name: gpayn, ...}}; got {spec!r} "
+                                    f"(valid names: {', '.join(methods.available())})")
+        return methods.make_config(name, **fields_)
+    raise PolicyConfigError(f"method must be a name, a mapping {{name: ..., field: value}} or a method config; got "
+                            f"{type(spec).__name__}")
+
+
+def _plain(value: object) -> object:
+    return list(value) if isinstance(value, tuple | list) else value
+
+
+def migrate_legacy_method(data: dict) -> dict:
+    """``{"method": NAME, "sac": {...}}`` (the spelling before issue 28) -> ``{"method": {"name": NAME, ...}}``.
+
+    A field given in both places with two values is an error; so is a ``sac`` section whose own ``method`` (as
+    checkpoints' ``config.json`` store it) names another method than ``method``.
+    """
+    if LEGACY_METHOD_FIELDS not in data:
+        return data
+    data = dict(data)
+    legacy = dict(data.pop(LEGACY_METHOD_FIELDS) or {})
+    spec = data.get("method", TrainConfig.method)
+    if isinstance(spec, SACConfig):
+        spec = {"name": spec.name, **{f.name: getattr(spec, f.name) for f in fields(spec)}}
+    spec = {"name": spec} if isinstance(spec, str) else dict(spec)
+    named = legacy.pop("method", spec.get("name"))
+    if named != spec.get("name"):
+        raise PolicyConfigError(f"the sac section is method {named!r}'s config but method is {spec.get('name')!r}")
+    clash = sorted(k for k in set(legacy) & set(spec) if _plain(legacy[k]) != _plain(spec[k]))
+    if clash:
+        raise PolicyConfigError(f"{clash} given twice with different values, in method and in the former sac "
+                                "section; give them in method only")
+    log.info("read the former sac: section as method %r's fields (now spelt method: {name: %s, ...})",
+             spec.get("name"), spec.get("name"))
+    data["method"] = {**legacy, **spec}
+    return data
 
 
 @dataclass
 class TrainConfig:
-    method: str = "gpayn"
-    """Registered method (``gpayn_policies.methods.available()``): sac, gpayn, oerld, awac, rlpd, ibrl."""
+    method: SACConfig | str | dict = "gpayn"
+    """The registered method and its config (``gpayn_policies.methods.available()``: sac, gpayn, oerld, awac, rlpd,
+    ibrl): a config object (``methods.make_config("oerld", demo_batch=16)``), a name (that method's paper
+    defaults) or a mapping ``{"name": "oerld", "demo_batch": 16}``. Always the config object after construction;
+    ``method.name`` is the name."""
     env: str = "gpayn/ICubGrasp-v0"
     """Gymnasium env id. The iCub grasping env by default; any Box-observation/Box-action id (e.g. Pendulum-v1) runs
     through the same loop (actions rescaled from [-1, 1]), which is how the SAC core is checked on a known task."""
@@ -83,19 +147,11 @@ class TrainConfig:
     """Label shown on plots and cards: "paper" (the paper's settings), "cpu" (reduced), or "custom"."""
     save_buffer_max_mb: float = 512.0
     """Replay buffers up to this size are saved with the training state, so a resume continues exactly."""
-    sac: SACConfig | dict = field(default_factory=dict)
-    """The method's config (``GPAYNConfig`` for gpayn, ...); a dict is turned into it."""
 
     def __post_init__(self) -> None:
-        method = methods.get(self.method)  # unknown names: error listing the registry
-        if isinstance(self.sac, dict):
-            self.sac = methods.make_config(self.method, **self.sac)
-        elif self.sac.method != self.method:
-            known = {f.name for f in fields(method.config_class)}
-            fields_ = {k: v for k, v in asdict(self.sac).items() if k in known}
-            self.sac = methods.make_config(self.method, **fields_)
-        if method.demos != "none" and not self.dataset and not self.dataset_root:
-            raise PolicyConfigError(f"method {self.method!r} needs demonstrations: pass --dataset REPO_ID")
+        self.method = method_config(self.method)  # unknown names and fields: an error listing the valid ones
+        if self.uses_demos and not self.dataset and not self.dataset_root:
+            raise PolicyConfigError(f"method {self.method.name!r} needs demonstrations: pass --dataset REPO_ID")
         for name in ("steps", "eval_every", "eval_episodes", "num_envs", "max_episode_steps", "eval_envs"):
             if getattr(self, name) < (0 if name == "eval_episodes" else 1):
                 raise PolicyConfigError(f"{name} must be positive, got {getattr(self, name)}")
@@ -105,9 +161,9 @@ class TrainConfig:
             raise PolicyConfigError(f"learner must be thread or process, got {self.learner!r}")
         if self.learner_lag < 1:
             raise PolicyConfigError(f"learner_lag must be >= 1, got {self.learner_lag}")
-        if self.sac.n_step > 1 and self.num_envs > 1:  # the envs' rows interleave: no two consecutive rows chain
-            raise PolicyConfigError(f"sac.n_step {self.sac.n_step} sums consecutive buffer rows and needs num_envs 1, "
-                                    f"got {self.num_envs}")
+        if self.method.n_step > 1 and self.num_envs > 1:  # the envs' rows interleave: no two consecutive rows chain
+            raise PolicyConfigError(f"method.n_step {self.method.n_step} sums consecutive buffer rows and needs "
+                                    f"num_envs 1, got {self.num_envs}")
         if self.threads is not None and self.threads < 1:
             raise PolicyConfigError(f"threads must be >= 1, got {self.threads}")
         if self.is_grasp_env:
@@ -133,14 +189,22 @@ class TrainConfig:
 
         return self.env == ENV_ID
 
+    @property
+    def uses_demos(self) -> bool:
+        """Whether the method learns from the demo dataset (``--dataset``)."""
+        return methods.method_class(self.method).demos != "none"
+
     def to_dict(self) -> dict:
+        """JSON-ready fields; ``method`` as the mapping ``{"name": ..., **fields}`` that ``from_dict`` reads."""
         d = asdict(self)
-        d["sac"] = self.sac.to_dict()
-        d["sac"].pop("method")
+        method = self.method.to_dict()
+        d["method"] = {"name": method.pop("method"), **method}
         return d
 
     @classmethod
     def from_dict(cls, data: dict) -> TrainConfig:
+        """The config of a file's (or ``train_config.json``'s) keys; the former ``sac:`` section is migrated."""
+        data = migrate_legacy_method(data)
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:

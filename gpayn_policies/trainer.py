@@ -1,8 +1,8 @@
 """The training loop of every method, read top to bottom (CleanRL style):
 
 1. threads, envs (``num_envs`` worker processes + ``eval_envs`` evaluation processes), the run (agent, buffers);
-   the dataset's demonstrations go where the method wants them; the method's pretraining steps (IBRL's BC actor)
-   and ``sac.offline_updates`` gradient steps run on the demos alone (AWAC: 25k);
+   the dataset's demonstrations go where the method puts them; the method's pretraining steps (IBRL's BC actor)
+   and ``method.offline_updates`` gradient steps run on the demos alone (AWAC: 25k);
 2. each step: act with the stochastic policy on all envs, send the actions to the env processes, hand the update
    round that is due to the learner (``learner.py``: it runs while the envs simulate, and the envs are driven by a
    copy of the actor refreshed from the round ``learner_lag`` rounds back when the next round is queued), then
@@ -109,12 +109,13 @@ def obs_layout(cfg: TrainConfig, envs: gym.vector.VectorEnv) -> tuple[int, int, 
 def dataset_root(cfg: TrainConfig) -> Path:
     """The demo dataset folder: a hub revision is pulled once into ``datasets/.hub/<repo>@<rev>``."""
     from gpayn_data.metadata import default_root
+    from gpayn_data.transitions import is_dataset
 
     if cfg.dataset_revision:
         from gpayn_data import hub
 
         dest = Path("datasets/.hub") / f"{cfg.dataset}@{cfg.dataset_revision}"
-        if not (dest / "meta/info.json").is_file():
+        if not is_dataset(dest):
             hub.pull(cfg.dataset, revision=cfg.dataset_revision, dest=dest, repo_type="dataset")
         return dest
     return Path(cfg.dataset_root) if cfg.dataset_root else default_root(cfg.dataset or "")
@@ -154,19 +155,19 @@ def pretrain(run: Run) -> None:
     """The method's pretraining steps on the demos (IBRL: BC of its proposal actor), with the loss logged."""
     steps = run.method.pretrain_steps
     first = last = None
-    for _ in tqdm(range(steps), desc=f"{run.cfg.method} pretraining", unit="upd", dynamic_ncols=True,
+    for _ in tqdm(range(steps), desc=f"{run.cfg.method.name} pretraining", unit="upd", dynamic_ncols=True,
                   disable=not steps):
         last = run.pretrain()
         first = first or dict(last)
     if last is not None:
-        log.warning("%s: %d pretraining steps on the demos: %s", run.cfg.method, steps,
+        log.warning("%s: %d pretraining steps on the demos: %s", run.cfg.method.name, steps,
                     ", ".join(f"{k} {first[k]:.4g} -> {v:.4g}" for k, v in last.items()))
 
 
 def _title(cfg: TrainConfig) -> str:
     budget = {"cpu": "CPU budget (reduced)", "paper": "paper budget", "custom": "custom budget"}[cfg.budget]
     where = f"{cfg.object} / {cfg.generator}" if cfg.is_grasp_env else cfg.env
-    return f"{cfg.method} on {where}, {cfg.obs} obs, {budget}"
+    return f"{cfg.method.name} on {where}, {cfg.obs} obs, {budget}"
 
 
 def _causes(outcomes: list[dict]) -> str:
@@ -203,7 +204,7 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
 
     with contextlib.ExitStack() as stack:  # closes the learner and the envs however the run ends
         # a learner process starts now, beside the envs
-        learner = make_learner(cfg.learner, cfg.sac, cfg.device, threads, cfg.learner_lag)
+        learner = make_learner(cfg.learner, cfg.method, cfg.device, threads, cfg.learner_lag)
         stack.callback(learner.close)
         processes = cfg.num_envs > 1 if cfg.env_processes is None else cfg.env_processes
         envs = make_envs(cfg, cfg.num_envs, processes=processes, autoreset=True)
@@ -225,11 +226,11 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
             if run.method.uses_demos:
                 load_demos(run)
             pretrain(run)
-            for _ in tqdm(range(run.method.offline_steps), desc=f"{cfg.method} offline", unit="upd", dynamic_ncols=True,
-                          disable=not run.method.offline_steps):
+            for _ in tqdm(range(run.method.offline_steps), desc=f"{cfg.method.name} offline", unit="upd",
+                          dynamic_ncols=True, disable=not run.method.offline_steps):
                 run.update(offline=True)
-        elif run.method.demos == "separate_buffer" or run.needs_demos:
-            load_demos(run)
+        elif run.method.uses_demos and (run.needs_demos or not run.method.demos_in_agent_buffer):
+            load_demos(run)  # demos the checkpoint did not save: a separate demo buffer, or a too large agent buffer
         last = out / "checkpoints" / "last"
         if resumed and run.step >= cfg.steps:
             log.warning("%s already reached %d steps; nothing to train", out, run.step)
@@ -238,7 +239,7 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
         every, n_updates = run.method.schedule
         raw, _ = envs.reset(seed=_episode_seeds(cfg, run.step))
         obs = train_obs.reset(raw)
-        bar = tqdm(total=cfg.steps, initial=run.step, unit="step", desc=cfg.method, dynamic_ncols=True)
+        bar = tqdm(total=cfg.steps, initial=run.step, unit="step", desc=cfg.method.name, dynamic_ncols=True)
         episodes = successes = ik_fallbacks = 0
         t0, steps0 = time.perf_counter(), run.step
         timing = Counter()  # seconds per phase
@@ -247,7 +248,7 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
         ckpt = last
         learner.attach(run.agent)
         numpy_actor = NumpyActor.of(learner.acting_actor)  # None on CUDA: the torch path acts there
-        log.warning("%s: %s; learner %s with %d torch thread%s, %d env%s (%s), %d eval processes", cfg.method,
+        log.warning("%s: %s; learner %s with %d torch thread%s, %d env%s (%s), %d eval processes", cfg.method.name,
                     run.method.describe(), learner.where, threads, "s" if threads > 1 else "", cfg.num_envs,
                     "s" if cfg.num_envs > 1 else "", "worker processes" if processes else "in the loop's process",
                     n_eval if n_eval > 1 else 0)
@@ -255,7 +256,7 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
             while run.step < cfg.steps:
                 # 2. act, simulate (while updating), store
                 tic = time.perf_counter()
-                if run.step < cfg.sac.learning_starts:
+                if run.step < cfg.method.learning_starts:
                     actions = np.random.default_rng(cfg.seed + run.step).uniform(-1, 1, (cfg.num_envs, action_dim))
                 elif numpy_actor is not None:
                     actions = numpy_actor.sample(obs, run.act_rng)
@@ -270,7 +271,7 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
                 tac = time.perf_counter()
                 timing["act"] += tac - tic
                 due = (run.step + cfg.num_envs) // every - run.step // every
-                if due and run.step >= cfg.sac.learning_starts and len(run.buffer) >= cfg.sac.batch_size:
+                if due and run.step >= cfg.method.learning_starts and len(run.buffer) >= cfg.method.batch_size:
                     learner.submit([run.sample() for _ in range(due * n_updates)])
                 tic = time.perf_counter()
                 timing["update"] += tic - tac

@@ -9,6 +9,8 @@ from gpayn_policies.errors import PolicyConfigError
 from gpayn_policies.methods.base import Method
 
 _REGISTRY: dict[str, type[Method]] = {}
+_BY_CONFIG: dict[type[SACConfig], type[Method]] = {}
+"""Config class -> its method: a config object knows its method without its name being looked up again."""
 
 
 def register(cls: type[Method]) -> type[Method]:
@@ -18,6 +20,7 @@ def register(cls: type[Method]) -> type[Method]:
     if cls.config_class.method != cls.name:
         raise PolicyConfigError(f"{cls.config_class.__name__}.method is {cls.config_class.method!r}, not {cls.name!r}")
     _REGISTRY[cls.name] = cls
+    _BY_CONFIG[cls.config_class] = cls
     return cls
 
 
@@ -57,9 +60,18 @@ def make_config(name: str, **fields: object) -> SACConfig:
     return cfg
 
 
+def method_class(cfg: SACConfig) -> type[Method]:
+    """The registered method whose config ``cfg`` is (by its class: the name was looked up when it was made)."""
+    cls = _BY_CONFIG.get(type(cfg))
+    if cls is None:
+        raise PolicyConfigError(f"{type(cfg).__name__} is no registered method's config; make one with "
+                                f"make_config(name, ...), name one of {', '.join(_REGISTRY)}")
+    return cls
+
+
 def for_config(cfg: SACConfig) -> Method:
-    """The method object that runs ``cfg``."""
-    return get(cfg.method)(cfg)
+    """The method object that runs ``cfg`` (what a run builds once and its agent updates with)."""
+    return method_class(cfg)(cfg)
 
 
 # The built-in methods register themselves on import, in the paper's order.
@@ -70,5 +82,5 @@ from gpayn_policies.methods import awac  # noqa: E402
 from gpayn_policies.methods import rlpd  # noqa: E402  (beyond the paper)
 from gpayn_policies.methods import ibrl  # noqa: E402  (beyond the paper)
 
-__all__ = ["Method", "available", "awac", "for_config", "get", "gpayn", "ibrl", "make_config", "oerld", "register",
-           "rlpd", "sac"]
+__all__ = ["Method", "available", "awac", "for_config", "get", "gpayn", "ibrl", "make_config", "method_class",
+           "oerld", "register", "rlpd", "sac"]

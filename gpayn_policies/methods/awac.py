@@ -24,7 +24,7 @@ from gpayn_policies.buffer import Batch
 from gpayn_policies.config import SACConfig
 from gpayn_policies.errors import PolicyConfigError
 from gpayn_policies.methods import register
-from gpayn_policies.methods.base import Method
+from gpayn_policies.methods.base import Method, into_agent_buffer
 from gpayn_policies.methods.sac import bootstrap_discount, critic_loss, critic_target
 
 if TYPE_CHECKING:
@@ -71,6 +71,8 @@ class AWAC(Method):
     name = "awac"
     config_class = AWACConfig
     demos = "agent_buffer"
+    place_demos = into_agent_buffer
+    demos_in_agent_buffer = True
     summary = "AWAC: offline pre-training on the demos, then online with an advantage-weighted actor"
 
     @property
@@ -87,7 +89,10 @@ class AWAC(Method):
                                    bootstrap_discount(batch, self.cfg.gamma))
             pi_action = agent.actor.sample(batch.obs, agent.generator).action
         # score the buffer actions and a policy sample with the same critic (the updated one in d3rlpy's order)
-        loss_q, q_data, q = agent.critic_update(batch, target, torch.stack([batch.action, pi_action]), critic_loss)
+        forward = agent.critic_forward(batch)
+        loss_q = critic_loss(forward.q, target)
+        q_data = forward.q.detach()
+        q = agent.critic_step_and_score(forward, loss_q, torch.stack([batch.action, pi_action]))
         weights = advantage_weights(advantage(q[:, 0], q[:, 1]), self.cfg.lam)
         log_prob = agent.actor.log_prob(batch.obs, batch.action)
         loss_pi = actor_loss(log_prob, weights)

@@ -1,4 +1,5 @@
-"""What a method is: a config (SAC core + its own fields), where demonstrations go, an update schedule and a loss.
+"""What a method is: a config (SAC core + its own fields), where demonstrations go (``place_demos``), an update
+schedule and its update (its losses, stepped through the agent's pieces).
 
 The training loop and the agent only talk to this interface; a new method is one module that subclasses ``Method``
 and registers itself (``gpayn_policies.methods.register``), e.g.::
@@ -12,12 +13,13 @@ and registers itself (``gpayn_policies.methods.register``), e.g.::
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING, ClassVar, Literal
 
 import torch
 from torch import Tensor
 
-from gpayn_policies.buffer import Batch
+from gpayn_policies.buffer import Batch, ReplayBuffer
 from gpayn_policies.config import SACConfig
 from gpayn_policies.errors import PolicyConfigError
 
@@ -26,6 +28,29 @@ if TYPE_CHECKING:
     from gpayn_policies.networks import BCActor
 
 DemoPlacement = Literal["none", "agent_buffer", "separate_buffer"]
+NewBuffer = Callable[[int], ReplayBuffer]
+"""Makes an empty replay buffer of the given capacity (for a separate demo buffer)."""
+
+
+# --- where the demonstrations go: a method sets ``demos`` (its label) and ``place_demos`` to one of these ----------
+def no_demos(method: Method, demos: Batch, buffer: ReplayBuffer, new_buffer: NewBuffer) -> ReplayBuffer | None:
+    """The method learns from its own experience only."""
+    raise PolicyConfigError(f"method {method.name!r} uses no demonstrations")
+
+
+def into_agent_buffer(method: Method, demos: Batch, buffer: ReplayBuffer, new_buffer: NewBuffer
+                      ) -> ReplayBuffer | None:
+    """The demos seed the agent's replay buffer (G-PAYN, AWAC); no separate buffer."""
+    buffer.extend(demos)
+    return None
+
+
+def into_separate_buffer(method: Method, demos: Batch, buffer: ReplayBuffer, new_buffer: NewBuffer
+                         ) -> ReplayBuffer | None:
+    """The demos fill a separate, never overwritten buffer of their own (OERLD, RLPD, IBRL), returned."""
+    demo_buffer = new_buffer(len(demos))
+    demo_buffer.extend(demos)
+    return demo_buffer
 
 
 class Method:
@@ -35,14 +60,21 @@ class Method:
     """Registry name (``--method``)."""
     config_class: ClassVar[type[SACConfig]] = SACConfig
     demos: ClassVar[DemoPlacement] = "none"
-    """Where the dataset's transitions go: nowhere, into the agent's replay buffer, or into a separate frozen one."""
+    """Where the dataset's transitions go (the label cards and logs show): nowhere, into the agent's replay buffer, or
+    into a separate frozen one. ``place_demos`` puts them there."""
+    place_demos: ClassVar[Callable[..., ReplayBuffer | None]] = no_demos
+    """``place_demos(demos, buffer, new_buffer)``: put the dataset's transitions where the method learns from them,
+    the agent's ``buffer`` or a separate one from ``new_buffer(rows)``; returns the separate one or None."""
+    demos_in_agent_buffer: ClassVar[bool] = False
+    """Whether the demos live in the agent buffer (and so in a checkpoint that saves it); otherwise a resumed run
+    places them again."""
     summary: ClassVar[str] = ""
     """One line for ``--method`` help and cards."""
 
     def __init__(self, cfg: SACConfig) -> None:
         if not isinstance(cfg, self.config_class):
             raise TypeError(f"method {self.name!r} needs a {self.config_class.__name__}, got {type(cfg).__name__}")
-        if cfg.demo_fraction is not None and self.demos != "agent_buffer":
+        if cfg.demo_fraction is not None and not self.demos_in_agent_buffer:
             why = "uses no demonstrations" if self.demos == "none" else "draws its demo rows from a separate buffer"
             raise PolicyConfigError(f"demo_fraction applies to methods whose demos seed the agent buffer (gpayn, "
                                     f"awac); {self.name!r} {why}")

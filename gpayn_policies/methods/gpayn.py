@@ -13,6 +13,7 @@ from typing import ClassVar, Literal
 from gpayn_policies.config import SACConfig
 from gpayn_policies.errors import PolicyConfigError
 from gpayn_policies.methods import register
+from gpayn_policies.methods.base import into_agent_buffer
 from gpayn_policies.methods.sac import SAC
 
 DemoReplacement = Literal["fifo_demos_first", "keep_demos"]
@@ -39,6 +40,8 @@ class GPAYN(SAC):
     name = "gpayn"
     config_class = GPAYNConfig
     demos = "agent_buffer"
+    place_demos = into_agent_buffer
+    demos_in_agent_buffer = True
     summary = "SAC with the replay buffer pre-filled from the demo dataset (the paper's method)"
 
     @property

@@ -22,6 +22,7 @@ from gpayn_policies.buffer import Batch
 from gpayn_policies.config import SACConfig
 from gpayn_policies.errors import PolicyConfigError
 from gpayn_policies.methods import register
+from gpayn_policies.methods.base import into_separate_buffer
 from gpayn_policies.methods.sac import SAC
 from gpayn_policies.methods.sac import actor_loss as sac_actor_loss
 from gpayn_policies.networks import PolicySample
@@ -67,6 +68,7 @@ class OERLD(SAC):
     name = "oerld"
     config_class = OERLDConfig
     demos = "separate_buffer"
+    place_demos = into_separate_buffer
     summary = "SAC + a separate demo buffer and a Q-filtered BC loss"
 
     @property

@@ -31,7 +31,7 @@ from torch import Tensor
 from gpayn_policies.buffer import Batch
 from gpayn_policies.config import SACConfig
 from gpayn_policies.errors import PolicyConfigError
-from gpayn_policies.methods.base import Method
+from gpayn_policies.methods.base import Method, into_separate_buffer
 from gpayn_policies.methods.sac import actor_loss, alpha_loss, bootstrap_discount, critic_loss, critic_target
 
 if TYPE_CHECKING:
@@ -88,6 +88,7 @@ class PriorDataSAC(Method):
 
     config_class = PriorDataConfig
     demos = "separate_buffer"
+    place_demos = into_separate_buffer
 
     @property
     def demo_batch_size(self) -> int:
@@ -144,7 +145,10 @@ class PriorDataSAC(Method):
         with agent.no_grad():
             target, metrics = self.td_target(agent, batch)
         if (agent.num_updates + 1) % self.cfg.actor_update_interval:
-            loss_q, q_data = agent.critic_step(batch, target, critic_loss)
+            q = agent.critic(batch.obs, batch.action)
+            loss_q = critic_loss(q, target)
+            agent.critic_step(loss_q)
+            q_data = q.detach()
             return metrics | {"critic_loss": loss_q.detach(), "q_mean": q_data.mean(), "target_mean": target.mean()}
         policy = agent.actor.sample(batch.obs, agent.generator)
         alpha = agent.alpha_value()  # the value before this update's alpha step, as in SB3 (and RLPD's order)
@@ -152,7 +156,9 @@ class PriorDataSAC(Method):
         if self.cfg.learn_alpha:
             metrics["alpha_loss"] = agent.alpha_step(alpha_loss(agent.log_alpha, policy.log_prob,
                                                                 agent.target_entropy))
-        loss_q, q_data, q_pi = agent.critic_update(batch, target, policy.action, critic_loss)
+        q = agent.critic_forward(batch)
+        loss_q = critic_loss(q.q, target)
+        q_data, q_pi = q.q.detach(), agent.critic_step_and_score(q, loss_q, policy.action)
         q_hat = q_pi.mean(dim=0, keepdim=True) if self.cfg.actor_q == "mean" else q_pi
         loss_pi = actor_loss(policy.log_prob, q_hat, alpha)
         agent.actor_update(loss_pi, loss_q)

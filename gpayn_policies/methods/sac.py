@@ -86,7 +86,9 @@ class SAC(Method):
             next_q = agent.critic_target(batch.next_obs, next_policy.action)
             target = critic_target(batch.reward, batch.terminated, next_q, next_policy.log_prob,
                                    alpha if self.cfg.backup_entropy else 0.0, bootstrap_discount(batch, self.cfg.gamma))
-        loss_q, q_data, q_pi = agent.critic_update(batch, target, policy.action, critic_loss)
+        q = agent.critic_forward(batch)
+        loss_q = critic_loss(q.q, target)
+        q_data, q_pi = q.q.detach(), agent.critic_step_and_score(q, loss_q, policy.action)
         loss_pi, extra = self.actor_objective(policy, q_data, q_pi, alpha, batch, n_demo)
         agent.actor_update(loss_pi, loss_q)
         return metrics | extra | {"critic_loss": loss_q.detach(), "q_mean": q_data.mean(),

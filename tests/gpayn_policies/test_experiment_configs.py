@@ -23,16 +23,16 @@ def test_experiment_configs_build_every_method(pair: str, budget: str, tmp_path:
                             tmp_path / "data")
         data["device"] = "cpu"  # the paper budget names cuda; this machine may have none
         cfg = TrainConfig.from_dict(data)
-        assert cfg.sac.method == method
+        assert cfg.method.name == method
         if method == "awac":
-            assert cfg.sac.train_freq == 1 and cfg.sac.offline_steps == (25_000 if budget == "paper" else 5_000)
+            assert cfg.method.train_freq == 1 and cfg.method.offline_steps == (25_000 if budget == "paper" else 5_000)
         elif method in ("rlpd", "ibrl"):
             published = {"rlpd": (1, 20, 20), "ibrl": (2, 5, 5)}[method]
-            schedule = (cfg.sac.train_freq, cfg.sac.gradient_steps, cfg.sac.actor_update_interval)
-            assert schedule == (published if budget == "paper" else (10, 2, 2)) and cfg.sac.critic_layer_norm
+            schedule = (cfg.method.train_freq, cfg.method.gradient_steps, cfg.method.actor_update_interval)
+            assert schedule == (published if budget == "paper" else (10, 2, 2)) and cfg.method.critic_layer_norm
         else:
-            assert cfg.sac.train_freq == 10
-        assert cfg.sac.hidden_sizes == ((1024, 1024) if budget == "paper" else (256, 256))
+            assert cfg.method.train_freq == 10
+        assert cfg.method.hidden_sizes == ((1024, 1024) if budget == "paper" else (256, 256))
     assert len(PAIRS) == 10
 
 
@@ -42,8 +42,8 @@ def test_a_variant_overrides_the_method_config_and_train_fields(tmp_path: Path) 
     exp = load_experiment("004_sugar_box", "superquadric", "cpu")
     cfg = TrainConfig.from_dict(train_config(exp["budgets"]["cpu"], method, "004_sugar_box", "superquadric", 0, "cpu",
                                              tmp_path / label, tmp_path / "data", fields))
-    assert cfg.sac.critic_layer_norm and cfg.sac.initial_alpha == 0.1 and cfg.reward == "reference"
-    assert cfg.sac.hidden_sizes == (256, 256)  # the budget's own settings stay
+    assert cfg.method.critic_layer_norm and cfg.method.initial_alpha == 0.1 and cfg.reward == "reference"
+    assert cfg.method.hidden_sizes == (256, 256)  # the budget's own settings stay
     assert parse_variant("small=sac:hidden_sizes=[64,64],tau=0.01")[2] == {"hidden_sizes": [64, 64], "tau": 0.01}
     for bad in ("gpayn_ln", "=gpayn:x=1", "a=gpayn:novalue", "a=gpayn:x=[1"):
         with pytest.raises(GpaynError, match="variant"):

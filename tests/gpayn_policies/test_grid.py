@@ -84,3 +84,24 @@ def test_report_only_rewrites_the_reports_without_training(grid, monkeypatch) ->
     assert set(json.loads((out / "results.json").read_text())) == {"004_sugar_box__superquadric",
                                                                     "004_sugar_box__vgn"}
     assert before == {p: p.stat().st_mtime for p in out.glob("*/runs/*/seed0/metrics.jsonl")}
+
+
+def test_report_only_from_a_committed_pair_folder_alone(grid, monkeypatch, tmp_path) -> None:
+    """A committed pair folder keeps metrics CSVs and cards, not run folders: its report rebuilds from them."""
+    import shutil
+
+    from gpayn_policies.experiment import main
+
+    work, out, _ = grid
+    pair = "004_sugar_box__superquadric"
+    kept = tmp_path / pair
+    shutil.copytree(out / pair, kept, ignore=shutil.ignore_patterns("runs"))
+    original = json.loads((out / pair / "results.json").read_text())["methods"]["sac"]
+    (kept / "results.json").unlink()
+    monkeypatch.chdir(work)
+    code = main(["--object", "004_sugar_box", "--generator", "superquadric", "--methods", "sac", "--seeds", "0",
+                 "--budget", "cpu", "--steps", "20", "--report-only", "--out", str(kept)])
+    assert code == 0 and not (kept / "runs").exists()
+    rebuilt = json.loads((kept / "results.json").read_text())
+    assert rebuilt["methods"]["sac"]["seeds"] == original["seeds"]
+    assert rebuilt["software"] == json.loads((out / pair / "results.json").read_text())["software"]

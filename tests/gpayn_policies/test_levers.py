@@ -49,8 +49,8 @@ def _add(buffer: ReplayBuffer, rows: Batch) -> None:
 
 
 def _run(method: str, tmp_path: Path, **sac: object) -> Run:
-    cfg = TrainConfig(method=method, env="Pendulum-v1", dataset_root=str(tmp_path / "unused"), output=str(tmp_path),
-                      sac={"hidden_sizes": (16, 16), "batch_size": 16, "buffer_size": 200, **sac})
+    cfg = TrainConfig(method={"name": method, "hidden_sizes": (16, 16), "batch_size": 16, "buffer_size": 200, **sac},
+                      env="Pendulum-v1", dataset_root=str(tmp_path / "unused"), output=str(tmp_path))
     return Run(cfg, OBS, ACT, [f"o{i}" for i in range(OBS)])
 
 
@@ -116,8 +116,8 @@ def test_demo_fraction_and_offline_updates_refuse_what_they_cannot_mean() -> Non
         with pytest.raises(PolicyConfigError, match=message) as err:
             methods.make_config(method, **fields)
         assert "\n" not in str(err.value)
-    with pytest.raises(PolicyConfigError, match="sac.n_step 3 sums consecutive buffer rows and needs num_envs 1"):
-        TrainConfig(method="sac", env="Pendulum-v1", num_envs=2, sac={"n_step": 3})
+    with pytest.raises(PolicyConfigError, match="method.n_step 3 sums consecutive buffer rows and needs num_envs 1"):
+        TrainConfig(method={"name": "sac", "n_step": 3}, env="Pendulum-v1", num_envs=2)
 
 
 def test_defaults_change_nothing_and_awac_keeps_its_offline_phase() -> None:
