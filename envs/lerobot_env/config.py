@@ -49,6 +49,13 @@ class GpaynICubEnv(EnvConfig):
     """Reward variant (``envs.reward.REWARD_VARIANTS``)."""
     render_mode: str = "rgb_array"
     """``env.render()`` (the evaluation videos): the side camera, 480x640."""
+    videos: bool = True
+    """False: ``render()`` returns a blank frame instead of rendering the side camera. ``lerobot-eval`` renders its
+    first 10 episodes whatever it is asked (hard-coded in LeRobot 0.4.4), ~0.25-0.45 s a frame on a CPU; a
+    state-only evaluation needs no pictures (``gpayn_policies.bc_baselines`` turns them off)."""
+    episode_log: str | None = None
+    """A JSONL file the env appends one line to per finished episode: the seed it was reset with, its length,
+    return, success and cause. LeRobot's ``eval_info.json`` keeps only each episode's rewards and success."""
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
@@ -78,7 +85,8 @@ class GpaynICubEnv(EnvConfig):
     def gym_kwargs(self) -> dict:
         return {"object": self.object, "object_mass": self.object_mass, "grasp_generator": self.grasp_generator,
                 "obs_type": self.obs_type, "episode_length": self.episode_length, "render_mode": self.render_mode,
-                "rotation": self.rotation, "reward": self.reward}
+                "rotation": self.rotation, "reward": self.reward, "videos": self.videos,
+                "episode_log": self.episode_log}
 
 
 def check_options(cfg: GpaynICubEnv) -> None:

@@ -15,6 +15,8 @@ stores as ``observation.images.head`` (tested frame for frame against a collecte
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -28,6 +30,8 @@ LEROBOT_ENV_ID = "gpayn/ICubGraspLeRobot-v0"
 OBS_TYPES = ("state", "pixels_state")
 """``state``: ``agent_pos`` + ``environment_state``; ``pixels_state``: both plus the head camera (``pixels.head``)."""
 CAMERA = "head"
+BLANK_FRAME_SIZE = 64
+"""Side of the blank square ``render()`` returns with ``videos=False`` (a size every video codec takes)."""
 
 
 class LeRobotEnvError(GpaynError):
@@ -56,9 +60,13 @@ class ICubLeRobotEnv(gym.wrappers.TimeLimit):
     """``ICubGraspEnv`` with LeRobot's observation keys, capped at ``max_episode_steps`` (the inner env ends its
     episodes at the same step, with its own timeout reward, as in collection)."""
 
-    def __init__(self, env: gym.Env, max_episode_steps: int, *, pixels: bool) -> None:
+    def __init__(self, env: gym.Env, max_episode_steps: int, *, pixels: bool, videos: bool = True,
+                 episode_log: str | Path | None = None) -> None:
         super().__init__(env, max_episode_steps)
-        self.pixels = pixels
+        self.pixels, self.videos = pixels, videos
+        self.episode_log = None if episode_log is None else Path(episode_log)
+        self._episode: dict[str, Any] | None = None
+        """The episode in flight (for ``episode_log``): its reset seed, length and return so far."""
         spaces: dict[str, gym.Space] = {"agent_pos": _box(ROBOT_FIELDS), "environment_state": _box(WORLD_FIELDS)}
         if pixels:
             image = gym.spaces.Box(0, 255, (C.CAMERA_HEIGHT, C.CAMERA_WIDTH, 3), np.uint8)
@@ -76,17 +84,36 @@ class ICubLeRobotEnv(gym.wrappers.TimeLimit):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         obs, info = super().reset(seed=seed, options=options)
+        self._episode = {"seed": None if seed is None else int(seed), "length": 0, "return": 0.0}
         return self.observation(obs), info
 
     def step(self, action: np.ndarray):
         obs, reward, terminated, truncated, info = super().step(action)
+        if self.episode_log is not None and self._episode is not None:
+            self._log_step(float(reward), terminated or truncated, info)
         return self.observation(obs), float(reward), terminated, truncated, info
+
+    def _log_step(self, reward: float, done: bool, info: dict[str, Any]) -> None:
+        episode = self._episode
+        episode["length"] += 1
+        episode["return"] += reward
+        if done:  # a vector env's seedless autoreset that is never stepped logs nothing
+            episode.update(success=bool(info.get("is_success", False)), cause=str(info.get("cause", "")))
+            with self.episode_log.open("a") as f:
+                f.write(json.dumps(episode) + "\n")
+            self._episode = None
+
+    def render(self) -> np.ndarray | None:
+        if not self.videos:
+            return np.zeros((BLANK_FRAME_SIZE, BLANK_FRAME_SIZE, 3), dtype=np.uint8)
+        return super().render()
 
 
 def make_lerobot_env(object: str = "004_sugar_box", grasp_generator: str = "superquadric",
                      obs_type: str = "state", episode_length: int = C.MAX_EPISODE_STEPS,
                      render_mode: str | None = "rgb_array", object_mass: float | None = None,
-                     rotation: bool = True, reward: str = "paper") -> ICubLeRobotEnv:
+                     rotation: bool = True, reward: str = "paper", videos: bool = True,
+                     episode_log: str | None = None) -> ICubLeRobotEnv:
     """The entry point of ``gpayn/ICubGraspLeRobot-v0`` (``gym.make`` passes the registered kwargs here)."""
     from envs import ICubGraspEnv
 
@@ -98,4 +125,5 @@ def make_lerobot_env(object: str = "004_sugar_box", grasp_generator: str = "supe
                            max_episode_steps=episode_length, rotation=rotation, reward=reward)
     except (GpaynError, ValueError) as exc:
         raise LeRobotEnvError(" ".join(str(exc).split())) from None
-    return ICubLeRobotEnv(env, episode_length, pixels=obs_type == "pixels_state")
+    return ICubLeRobotEnv(env, episode_length, pixels=obs_type == "pixels_state", videos=videos,
+                          episode_log=episode_log)
