@@ -32,7 +32,6 @@ import shutil
 import subprocess
 import sys
 import time
-from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -180,7 +179,7 @@ def metrics_row(step: int, eval_dir: Path, episodes: int) -> dict:
 
     Success per episode is LeRobot's (``info["is_success"]`` at any step); lengths, causes and seeds come from the
     env's log, which must agree with it episode for episode and show the seeds ``EVAL_SEED_BASE + k``."""
-    from gpayn_policies.evaluation import EVAL_SEED_BASE, wilson_interval
+    from gpayn_policies.evaluation import EVAL_SEED_BASE, causes_text, states_text, wilson_interval
 
     info = json.loads((eval_dir / "eval_info.json").read_text())
     task = info["per_task"][0]["metrics"]
@@ -199,8 +198,7 @@ def metrics_row(step: int, eval_dir: Path, episodes: int) -> dict:
             "mean_length": sum(lengths) / episodes,
             "mean_steps_to_success": sum(wins) / len(wins) if wins else float("nan"),
             "eval_return": sum(task["sum_rewards"]) / episodes,
-            "eval_causes": " ".join(f"{k}:{v}" for k, v in sorted(Counter(e["cause"] for e in logged).items())),
-            "eval_states": "".join("1" if s else "0" for s in successes),
+            "eval_causes": causes_text(logged), "eval_states": states_text(logged),
             "eval_seed_base": EVAL_SEED_BASE, "eval_s": info["overall"]["eval_s"]}
 
 

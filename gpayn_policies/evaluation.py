@@ -16,6 +16,18 @@ EVAL_SEED_BASE = 1_000_000
 """Evaluation episodes use seeds EVAL_SEED_BASE + k, disjoint from training and demo seeds."""
 
 
+def causes_text(outcomes: list[dict]) -> str:
+    """How evaluation episodes ended, e.g. "ik_failure:7 success:3" (the metrics' ``eval_causes``)."""
+    from collections import Counter
+
+    return " ".join(f"{k}:{v}" for k, v in sorted(Counter(str(o["cause"]) for o in outcomes).items()))
+
+
+def states_text(outcomes: list[dict]) -> str:
+    """One character per evaluation state, 1 = success (the metrics' ``eval_states``)."""
+    return "".join("1" if o["success"] else "0" for o in outcomes)
+
+
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
     """95 % Wilson score interval of a success rate (sensible for small n and rates near 0 or 1)."""
     if n == 0:

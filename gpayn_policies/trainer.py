@@ -42,7 +42,7 @@ from envs.reward import UNLEARNABLE_CAUSES
 from gpayn_policies.buffer import Batch
 from gpayn_policies.dataset_buffer import load_transitions
 from gpayn_policies.errors import NonFiniteLossError, PolicyConfigError
-from gpayn_policies.evaluation import evaluate_policy
+from gpayn_policies.evaluation import causes_text, evaluate_policy, states_text
 from gpayn_policies.learner import make_learner
 from gpayn_policies.numpy_actor import NumpyActor
 from gpayn_policies.policy_obs import PolicyObservation
@@ -168,11 +168,6 @@ def _title(cfg: TrainConfig) -> str:
     budget = {"cpu": "CPU budget (reduced)", "paper": "paper budget", "custom": "custom budget"}[cfg.budget]
     where = f"{cfg.object} / {cfg.generator}" if cfg.is_grasp_env else cfg.env
     return f"{cfg.method.name} on {where}, {cfg.obs} obs, {budget}"
-
-
-def _causes(outcomes: list[dict]) -> str:
-    """How the evaluation episodes ended, e.g. "ik_failure:7 success:3"."""
-    return " ".join(f"{k}:{v}" for k, v in sorted(Counter(str(o["cause"]) for o in outcomes).items()))
 
 
 def _final_flags(infos: dict, key: str, n: int, default: object) -> np.ndarray:
@@ -319,8 +314,8 @@ def train(cfg: TrainConfig, on_step: StepHook | None = None) -> Path:
                            "ci_low": ev.ci_low, "ci_high": ev.ci_high, "mean_length": ev.mean_length,
                            "mean_steps_to_success": ev.mean_steps_to_success, "eval_return": ev.mean_return,
                            "train_episodes": episodes, "train_success": successes / max(episodes, 1),
-                           "eval_causes": _causes(ev.outcomes),
-                           "eval_states": "".join("1" if o["success"] else "0" for o in ev.outcomes),
+                           "eval_causes": causes_text(ev.outcomes),
+                           "eval_states": states_text(ev.outcomes),
                            "steps_per_s": sps,
                            "ik_fallback_rate": ik_fallbacks / max(run.step - steps0, 1),
                            "wall_s": time.perf_counter() - t0, "alpha": run.agent.alpha,
